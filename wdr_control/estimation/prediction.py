@@ -1,0 +1,111 @@
+"""The prediction model: the wave-averaged WDR equations (``build_model(P, "averaged")``),
+reduced to the heading-relevant states, with the current given as a (north, east) vector.
+
+In the averaged variant the horizontal position (xi, eta) does not feed back into the
+dynamics, so it is dropped: reduced state (SI, rad)::
+
+    xr = [phi, theta, psi_F, psi_G, u, v, p, q, r_F, r_G]        (see REDUCED_NAMES)
+
+The rudder seen by the model is ``delta + b`` with ``b`` an input (offset) disturbance (rad).
+The current (m/s, flowing toward) enters as ``c = [c_north, c_east]``; the model's
+environment vector is rebuilt from it (speed = |c|, direction = atan2(c_east, c_north)).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from wdr_control.model import IX, OUTPUT_NAMES, build_model
+
+REDUCED_NAMES = ("phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
+RIX = {n: i for i, n in enumerate(REDUCED_NAMES)}
+#: measured outputs, in this order (rad, rad, rad/s, rad/s, m/s, m/s)
+MEAS_NAMES = ("psi_F", "psi_G", "r_F", "r_G", "float_vn", "float_ve")
+_FULL_FROM_REDUCED = [IX[n] for n in REDUCED_NAMES]
+_Y_IDX = [OUTPUT_NAMES.index(n) for n in MEAS_NAMES]
+
+
+def reduce_state(x_full) -> np.ndarray:
+    """Full model state (12, STATE_NAMES) -> reduced state (10, REDUCED_NAMES)."""
+    return np.asarray(x_full, dtype=float).ravel()[_FULL_FROM_REDUCED]
+
+
+def _min_current(c):
+    """Keep |c| away from 0 so that the (speed, direction) rebuild stays differentiable."""
+    return ca.vertcat(ca.if_else(ca.fabs(c[0]) + ca.fabs(c[1]) < 1e-7, 1e-7, c[0]), c[1])
+
+
+class PredictionModel:
+    """The averaged WDR model as reduced-state CasADi Functions.
+
+    Parameters
+    ----------
+    params : ModelParams
+    env_nominal : array (8,)
+        Environment without current (waves, mean thrust), as in ``ControlContext.env_nominal``.
+    current_on_glider : bool
+        Whether the current also acts on the glider (the paper case: float only).
+    """
+
+    def __init__(self, params, env_nominal, current_on_glider: bool = False):
+        self.params = params
+        self.model = build_model(params, "averaged")
+        self.env_nominal = np.asarray(env_nominal, dtype=float).copy()
+        self.current_on_glider = bool(current_on_glider)
+        self.nx = len(REDUCED_NAMES)
+        xr = ca.SX.sym("xr", self.nx)
+        d = ca.SX.sym("delta")
+        c = ca.SX.sym("c", 2)
+        cs = _min_current(c)
+        x_full = ca.SX.zeros(12)
+        for i, j in enumerate(_FULL_FROM_REDUCED):
+            x_full[j] = xr[i]
+        e = self.env_nominal
+        env = ca.vertcat(e[0], e[1], e[2], e[3], ca.sqrt(cs[0] ** 2 + cs[1] ** 2),
+                         ca.atan2(cs[1], cs[0]), 1.0 if self.current_on_glider else 0.0, e[7])
+        M = self.model
+        xdot_full = M.f(x_full, d, 0.0, env)
+        xdot = ca.vertcat(*[xdot_full[j] for j in _FULL_FROM_REDUCED])
+        y_full = M.output_fn(x_full, d, 0.0, env)
+        y = ca.vertcat(*[y_full[j] for j in _Y_IDX])
+        #: xr_dot = f(xr, delta, c)
+        self.f = ca.Function("pred_f", [xr, d, c], [xdot], ["xr", "delta", "c"], ["xr_dot"])
+        #: y = h(xr, delta, c), measured outputs MEAS_NAMES
+        self.h = ca.Function("pred_h", [xr, d, c], [y], ["xr", "delta", "c"], ["y"])
+
+    def step_ramp(self, xr, d0, d1, c, dt: float, substeps: int):
+        """RK4 over ``dt`` s in ``substeps`` steps with the rudder ramping linearly from
+        ``d0`` to ``d1`` (rad) -- the rate-limited actuator within one control period."""
+        h = dt / substeps
+        x = xr
+        for i in range(substeps):
+            a0, a1 = i / substeps, (i + 0.5) / substeps
+            a2 = (i + 1) / substeps
+            da, db, dc = d0 + (d1 - d0) * a0, d0 + (d1 - d0) * a1, d0 + (d1 - d0) * a2
+            k1 = self.f(x, da, c)
+            k2 = self.f(x + h / 2 * k1, db, c)
+            k3 = self.f(x + h / 2 * k2, db, c)
+            k4 = self.f(x + h * k3, dc, c)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return x
+
+    def step_actuator(self, xr, delta, cmd, c, bias, dt: float, substeps: int):
+        """RK4 over ``dt`` s with the plant's actuator: rudder ``delta`` (rad) moves toward the
+        clipped command ``cmd`` at the model's maximum rate; the model sees ``rudder + bias``.
+        Returns (xr_next, delta_next)."""
+        P = self.params
+        h = dt / substeps
+        target = ca.fmin(ca.fmax(cmd, -P.rudder_max), P.rudder_max)
+        x, dl = xr, delta
+        for _ in range(substeps):
+            step = P.rudder_rate_max * h
+            d_new = dl + ca.fmin(ca.fmax(target - dl, -step), step)
+            dm0, dm1 = dl + bias, d_new + bias
+            dmh = 0.5 * (dm0 + dm1)
+            k1 = self.f(x, dm0, c)
+            k2 = self.f(x + h / 2 * k1, dmh, c)
+            k3 = self.f(x + h / 2 * k2, dmh, c)
+            k4 = self.f(x + h * k3, dm1, c)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            dl = d_new
+        return x, dl
