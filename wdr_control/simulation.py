@@ -240,6 +240,10 @@ def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
         "float_north_m": g("float_north"), "float_east_m": g("float_east"),
         "heave_float_m": g("zeta_F"), "thrust_n": g("thrust"),
     }
+    if study.current is not None:
+        c = study.current
+        cols["current_north_true_mps"] = np.full(len(t), c.speed_mps * math.cos(c.direction_rad))
+        cols["current_east_true_mps"] = np.full(len(t), c.speed_mps * math.sin(c.direction_rad))
     for key, arr in logs.items():
         cols[key] = arr[blk]
     return cols

@@ -18,6 +18,9 @@ from ..model import IX, OUTPUT_NAMES, ModelParams
 from ._cache import TRIM_UNKNOWNS, model_functions
 
 
+MIN_SPEED = 1e-3  # m/s: below this there is no steering way (calm water gives no thrust)
+
+
 class TrimError(RuntimeError):
     """No steady straight running exists (or Newton could not find it)."""
 
@@ -79,7 +82,7 @@ def trim(P: ModelParams, env, heading_rad: float = 0.0, *, tol: float = 1e-8) ->
             res = float(np.max(np.abs(np.asarray(fn.residual(z, heading_rad, env)))))
             if best is None or res < best[1]:
                 best = (z, res)
-            if res < tol and abs(z[7]) <= P.rudder_max and z[3] > 0:
+            if res < tol and abs(z[7]) <= P.rudder_max and z[3] > MIN_SPEED:
                 break
         if best is not None and best[1] < tol and abs(best[0][7]) <= P.rudder_max and best[0][3] > 0:
             break
@@ -89,7 +92,7 @@ def trim(P: ModelParams, env, heading_rad: float = 0.0, *, tol: float = 1e-8) ->
                         f"(Newton did not converge; residual {res}); calm water gives no thrust, "
                         f"or the current is too strong for the rudder")
     z, res = best
-    if z[3] <= 0:
+    if z[3] <= MIN_SPEED:
         raise TrimError(f"no forward trim at heading {math.degrees(heading_rad):.1f} deg: the steady surge "
                         f"speed is {z[3]:.3f} m/s (no wave thrust?)")
     if abs(z[7]) > P.rudder_max:

@@ -1,0 +1,162 @@
+"""Loop analysis of a heading controller closed on the float or on the glider heading.
+
+The paper's PID (Sec. 5): rudder = kp e + ki int(e) dt - kd r, e = psi_set - psi (wrapped),
+r the measured yaw rate of the controlled body; kp = 3 rad/rad, ki = 1e-4 1/s,
+kd = 0.5 rad/(rad/s) (the paper's degree gains are the same numbers in SI), sampled every
+0.5 s.  Linear analysis: rudder saturation and rate limit are ignored; the zero-order hold
+of the sampled controller is modelled as a delay of half a sample (Pade approximation,
+``sample_delay=True``).  The loop transfer function is broken at the rudder:
+L(s) = [(kp + ki/s) G_psi(s) + kd G_r(s)] e^{-sT/2}, where G_r = s G_psi (psi' = r), with
+negative feedback, closed loop 1 + L = 0.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from .linearize import yaw_subsystem
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """PID gains in SI (rad, s): kp rad/rad, ki 1/s (rad rudder per rad s), kd s."""
+    kp: float = 3.0
+    ki: float = 1e-4
+    kd: float = 0.5
+    period_s: float = 0.5
+
+
+PAPER_PID = PIDGains()
+_OUT = {"float": ("psi_float", "r_float"), "glider": ("psi_glider", "r_glider")}
+
+
+def _plant(lin: control.StateSpace, target: str) -> control.StateSpace:
+    if target not in _OUT:
+        raise ValueError(f"target must be 'float' or 'glider', got {target!r}")
+    labels = list(lin.output_labels)
+    rows = [labels.index(o) for o in _OUT[target]]
+    return yaw_subsystem(lin[rows, 0])          # rudder -> [psi, r]
+
+
+def _pid_ss(kp: float, ki: float, kd: float) -> control.StateSpace:
+    """[psi, r] -> rudder: kp psi + ki int(psi) + kd r (the sign of the loop is handled by
+    the negative-feedback convention of L)."""
+    return control.ss([[0.0]], [[1.0, 0.0]], [[ki]], [[kp, kd]])
+
+
+def delay_approx(period_s: float, order: int = 2) -> control.StateSpace:
+    """Pade approximation of the half-sample delay of a zero-order hold (T/2)."""
+    if period_s <= 0:
+        return control.ss([], [], [], [[1.0]])
+    return control.tf2ss(control.tf(*control.pade(period_s / 2, order)))
+
+
+def pid_loop(lin: control.StateSpace, target: str = "float", gains: PIDGains = PAPER_PID,
+             sample_delay: bool = True, kp: float | None = None) -> control.StateSpace:
+    """Loop transfer function L (SISO state space, rad -> rad) of the PID on ``target``."""
+    G = _plant(lin, target)
+    kp = gains.kp if kp is None else kp
+    C = _pid_ss(kp, gains.ki, gains.kd)
+    L = control.series(G, C)
+    if sample_delay:
+        L = control.series(L, delay_approx(gains.period_s))
+    return control.ss(L.A, L.B, L.C, L.D, name=f"L_pid_{target}")
+
+
+def kp_locus_system(lin, target: str = "float", gains: PIDGains = PAPER_PID,
+                    sample_delay: bool = True) -> control.StateSpace:
+    """G_eq whose root locus over kp gives the closed-loop poles of the PID (ki, kd kept):
+    1 + kp G_eq = 0 with G_eq = D G_psi / (1 + D (ki/s G_psi + kd G_r)), D the delay."""
+    G = _plant(lin, target)
+    if sample_delay:
+        G = control.series(delay_approx(gains.period_s), G)
+    K_rest = _pid_ss(0.0, gains.ki, gains.kd)
+    cl = control.feedback(G, K_rest, sign=-1)        # w -> [D psi, D r]
+    return control.ss(cl[0, 0], name=f"Geq_{target}")
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Stability margins of a loop transfer function (negative feedback)."""
+    gm: float                  # gain margin (factor); inf when the phase never crosses -180 deg
+    pm_deg: float              # phase margin (deg)
+    sm: float                  # stability margin (min |1 + L|)
+    wpc_rad_s: float           # phase crossover frequency (rad/s), nan if none
+    wgc_rad_s: float           # gain crossover frequency (rad/s), nan if none
+    stable: bool               # closed loop stable
+    closed_loop_poles: np.ndarray = field(repr=False)
+
+    @property
+    def gm_db(self) -> float:
+        return 20 * math.log10(self.gm) if self.gm > 0 and math.isfinite(self.gm) else \
+            (math.inf if not math.isfinite(self.gm) else -math.inf)
+
+    def as_dict(self) -> dict:
+        def num(v):
+            return None if v is None or not math.isfinite(v) else float(v)
+        return {"gm_db": num(self.gm_db), "pm_deg": num(self.pm_deg), "wgc_rad_s": num(self.wgc_rad_s),
+                "wpc_rad_s": num(self.wpc_rad_s), "stability_margin": num(self.sm), "stable": bool(self.stable)}
+
+
+def closed_loop_poles(L) -> np.ndarray:
+    """Poles of L / (1 + L) (continuous: rad/s; discrete: z-plane), sorted by real part."""
+    p = control.feedback(control.ss(L), 1).poles()
+    return p[np.lexsort((p.imag, -p.real))]
+
+
+W_MIN = 1e-6   # rad/s
+
+
+def loop_margins(L) -> LoopMargins:
+    """Gain/phase margins (``control.stability_margins``), crossovers and closed-loop poles."""
+    gm, pm, sm, wpc, wgc, wms = control.stability_margins(L)
+    if wpc is not None and math.isfinite(wpc) and wpc < W_MIN:
+        # a phase crossover at w -> 0 comes from the PI double integrator (phase -> -180 deg
+        # at DC): not a gain margin; take the first crossover above W_MIN instead
+        gms, _, _, wpcs, _, _ = control.stability_margins(L, returnall=True)
+        keep = [(g, w) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs)) if w >= W_MIN]
+        gm, wpc = min(keep, key=lambda gw: abs(math.log(gw[0]))) if keep else (math.inf, math.nan)
+    poles = closed_loop_poles(L)
+    if control.isdtime(L, strict=True):
+        stable = bool(np.all(np.abs(poles) < 1 - 1e-9))
+    else:
+        stable = bool(np.all(poles.real < -1e-9))
+    gm = float(gm) if gm is not None else math.inf
+    return LoopMargins(gm, float(pm), float(sm), float(wpc), float(wgc), stable, poles)
+
+
+def critical_gain(lin, target: str = "float", gains: PIDGains = PAPER_PID, sample_delay: bool = True,
+                  kp_max: float = 1000.0) -> tuple[float | None, float | None]:
+    """(kp_lo, kp_hi): the closed loop is stable for kp_lo < kp < kp_hi (ki, kd fixed);
+    kp_lo None if stable down to 1e-4, kp_hi None if stable up to ``kp_max``; (None, None)
+    if never stable.  Uses 1 + kp G_eq = 0, i.e. eig(A - kp B C) of G_eq."""
+    G = kp_locus_system(lin, target, gains, sample_delay)
+    A, B, C = np.asarray(G.A), np.asarray(G.B), np.asarray(G.C)
+    d = float(np.asarray(G.D)[0, 0])
+
+    def stable(kp):
+        return bool(np.all(np.linalg.eigvals(A - kp / (1 + kp * d) * B @ C).real < -1e-9))
+
+    ks = np.logspace(-4, math.log10(kp_max), 60)
+    st = np.array([stable(k) for k in ks])
+    if not st.any():
+        return None, None
+    i0 = int(np.argmax(st))
+    lo = None if i0 == 0 else _bisect(stable, ks[i0 - 1], ks[i0])
+    after = np.where(~st[i0:])[0]
+    hi = None if len(after) == 0 else _bisect(stable, ks[i0 + after[0] - 1], ks[i0 + after[0]])
+    return lo, hi
+
+
+def _bisect(stable, a, b, n=40):
+    sa = stable(a)
+    for _ in range(n):
+        m = math.sqrt(a * b)
+        if stable(m) == sa:
+            a = m
+        else:
+            b = m
+    return math.sqrt(a * b)

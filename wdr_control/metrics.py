@@ -1,0 +1,102 @@
+"""Closed-loop heading metrics (issue contract), computed from recorded time series (degrees).
+
+- iae_deg_s: integral of |error| over the run (deg s)
+- settling_time_s: time after the last set-point change from which |error| <= band (2 deg)
+  to the end of the run, measured from that change (None if never)
+- overshoot_deg: largest excursion beyond the last set point, in the direction of the
+  last step (0 if none)
+- steady_error_deg: mean error (set point - heading) over the last 100 s
+- oscillation_pp_deg: max - min error over the last 100 s
+"""
+from __future__ import annotations
+
+import numpy as np
+
+SETTLE_BAND_DEG = 2.0
+TAIL_S = 100.0
+
+
+def wrap_deg(a):
+    return (np.asarray(a) + 180.0) % 360.0 - 180.0
+
+
+def heading_metrics(t, psi_deg, setpoint_deg, change_times=(0.0,), band_deg: float = SETTLE_BAND_DEG,
+                    tail_s: float = TAIL_S) -> dict:
+    t = np.asarray(t, float)
+    err = wrap_deg(np.asarray(setpoint_deg) - np.asarray(psi_deg))
+    dt = np.diff(t, prepend=t[0])
+    iae = float(np.sum(np.abs(err) * dt))
+    t_last = max([c for c in change_times if c <= t[-1]] or [t[0]])
+    after = t >= t_last
+    outside = np.nonzero(after & (np.abs(err) > band_deg))[0]
+    if not np.any(after):
+        settling = None
+    elif len(outside) == 0:
+        settling = 0.0
+    elif outside[-1] == len(t) - 1:
+        settling = None
+    else:
+        settling = float(t[outside[-1] + 1] - t_last)
+    # overshoot: error of the opposite sign to the initial error after the last change
+    e_after = err[after]
+    if len(e_after):
+        sign = np.sign(e_after[0]) if e_after[0] != 0 else 1.0
+        overshoot = float(max(0.0, np.max(-sign * e_after)))
+    else:
+        overshoot = 0.0
+    tail = t >= t[-1] - tail_s
+    return {
+        "iae_deg_s": iae,
+        "settling_time_s": settling,
+        "overshoot_deg": overshoot,
+        "steady_error_deg": float(np.mean(err[tail])),
+        "oscillation_pp_deg": float(np.max(err[tail]) - np.min(err[tail])),
+    }
+
+
+def rudder_metrics(t, rudder_deg) -> dict:
+    r = np.asarray(rudder_deg, float)
+    steps = np.diff(r)
+    dts = np.diff(np.asarray(t, float))
+    return {
+        "max_abs_deg": float(np.max(np.abs(r))),
+        "max_rate_deg_s": float(np.max(np.abs(steps) / dts)) if len(steps) else 0.0,
+        "travel_deg": float(np.sum(np.abs(steps))),
+    }
+
+
+def result_metrics(res) -> dict:
+    """metrics.json entry of one SimResult."""
+    c = res.columns
+    closed = res.target is not None
+    ch = res.change_times or (0.0,)
+    out = {"target": res.target}
+    for body, col in (("float", "psi_float_deg"), ("glider", "psi_glider_deg")):
+        out[body] = heading_metrics(c["t_s"], c[col], c["setpoint_deg"], ch) if closed else None
+    out["rudder"] = rudder_metrics(c["t_s"], c["rudder_deg"])
+    out["solver"] = res.solver
+    out["wall_s"] = res.wall_s
+    if res.messages:
+        out["messages"] = list(res.messages)
+    return out
+
+
+def float_lag_s(t, r_float, r_glider, change_time: float, before_s: float = 10.0, after_s: float = 40.0,
+                max_shift_s: float = 20.0) -> float:
+    """Time (s) by which the float yaw rate lags the glider's after a rudder change: the shift
+    s that maximises the Pearson correlation of r_G(t) and r_F(t + s) over
+    [change - before_s, change + after_s]."""
+    t = np.asarray(t, float)
+    dt = float(np.median(np.diff(t)))
+    win = (t >= change_time - before_s) & (t < change_time + after_s)
+    i0, n = int(np.argmax(win)), int(win.sum())
+    a = np.asarray(r_glider, float)[i0:i0 + n]
+    best_c, best_s = -np.inf, 0.0
+    for s in range(0, int(round(max_shift_s / dt)) + 1):
+        b = np.asarray(r_float, float)[i0 + s:i0 + s + n]
+        if len(b) < n:
+            break
+        c = np.corrcoef(a, b)[0, 1]
+        if c > best_c:
+            best_c, best_s = c, s * dt
+    return best_s
