@@ -37,7 +37,8 @@ class Check:
 
 
 def _band(name, paper, value, lo, hi, tol_text) -> Check:
-    return Check(name, paper, value, tol_text, value is not None and lo <= value <= hi)
+    return Check(name, paper, None if value is None else float(value), tol_text,
+                 bool(value is not None and lo <= value <= hi))
 
 
 def dominant_period(t, x) -> float:
@@ -154,7 +155,7 @@ def run_validation(out: Path, as_json: bool = False, plots: bool = True) -> int:
     report = {"longitudinal": lon, "steering": ste, "pid": pid_m, "pid_checks": pid_x,
               "checks": [dict(quantity=c.quantity, paper=c.paper, model=c.model, tolerance=c.tolerance, ok=c.ok)
                          for c in checks],
-              "ok": all(c.ok for c in checks)}
+              "ok": bool(all(c.ok for c in checks))}
     if plots:
         from .validation_plots import plot_validation
         files = plot_validation(out, lon_res, lon_st, ste_res, pid_res)

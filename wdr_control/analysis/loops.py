@@ -88,6 +88,7 @@ class LoopMargins:
     wgc_rad_s: float           # gain crossover frequency (rad/s), nan if none
     stable: bool               # closed loop stable
     closed_loop_poles: np.ndarray = field(repr=False)
+    gm_lower: float = 0.0      # lower gain margin (factor < 1) of a conditionally stable loop
 
     @property
     def gm_db(self) -> float:
@@ -98,7 +99,8 @@ class LoopMargins:
         def num(v):
             return None if v is None or not math.isfinite(v) else float(v)
         return {"gm_db": num(self.gm_db), "pm_deg": num(self.pm_deg), "wgc_rad_s": num(self.wgc_rad_s),
-                "wpc_rad_s": num(self.wpc_rad_s), "stability_margin": num(self.sm), "stable": bool(self.stable)}
+                "wpc_rad_s": num(self.wpc_rad_s), "stability_margin": num(self.sm), "stable": bool(self.stable),
+                "gm_lower_db": num(20 * math.log10(self.gm_lower)) if self.gm_lower > 0 else None}
 
 
 def closed_loop_poles(L) -> np.ndarray:
@@ -112,20 +114,30 @@ W_MIN = 1e-6   # rad/s
 
 def loop_margins(L) -> LoopMargins:
     """Gain/phase margins (``control.stability_margins``), crossovers and closed-loop poles."""
-    gm, pm, sm, wpc, wgc, wms = control.stability_margins(L)
-    if wpc is not None and math.isfinite(wpc) and wpc < W_MIN:
-        # a phase crossover at w -> 0 comes from the PI double integrator (phase -> -180 deg
-        # at DC): not a gain margin; take the first crossover above W_MIN instead
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        gm, pm, sm, wpc, wgc, wms = control.stability_margins(L)
         gms, _, _, wpcs, _, _ = control.stability_margins(L, returnall=True)
-        keep = [(g, w) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs)) if w >= W_MIN]
-        gm, wpc = min(keep, key=lambda gw: abs(math.log(gw[0]))) if keep else (math.inf, math.nan)
     poles = closed_loop_poles(L)
     if control.isdtime(L, strict=True):
         stable = bool(np.all(np.abs(poles) < 1 - 1e-9))
     else:
         stable = bool(np.all(poles.real < -1e-9))
+    cross = [(float(g), float(w)) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs))
+             if w is not None and math.isfinite(w) and w >= W_MIN and g is not None and g > 0]
+    if stable:
+        # upper gain margin: the factor by which the gain may grow (crossings below W_MIN
+        # or with |L| > 1 come from the integrators: a lower gain margin, reported apart)
+        up = [c for c in cross if c[0] > 1]
+        low = [c for c in cross if c[0] < 1]
+        gm, wpc = min(up) if up else (math.inf, math.nan)
+        gm_low = max(low)[0] if low else 0.0
+    else:
+        gm, wpc = min(cross, key=lambda c: abs(math.log(c[0]))) if cross else (math.inf, math.nan)
+        gm_low = math.nan
     gm = float(gm) if gm is not None else math.inf
-    return LoopMargins(gm, float(pm), float(sm), float(wpc), float(wgc), stable, poles)
+    return LoopMargins(gm, float(pm), float(sm), float(wpc), float(wgc), stable, poles, gm_low)
 
 
 def critical_gain(lin, target: str = "float", gains: PIDGains = PAPER_PID, sample_delay: bool = True,

@@ -1,0 +1,42 @@
+import numpy as np
+
+from wdr_control.metrics import float_lag_s, heading_metrics, rudder_metrics
+
+
+def test_heading_metrics_first_order_response():
+    t = np.arange(0, 600.01, 0.1)
+    psi = 30 * (1 - np.exp(-t / 20))
+    m = heading_metrics(t, psi, np.full_like(t, 30.0))
+    # |e| <= 2 when exp(-t/20) <= 1/15 -> t = 20 ln 15
+    assert abs(m["settling_time_s"] - 20 * np.log(15)) < 0.15
+    assert m["overshoot_deg"] == 0.0
+    assert abs(m["steady_error_deg"]) < 1e-6
+    assert m["iae_deg_s"] > 590
+
+
+def test_heading_metrics_oscillation_never_settles():
+    t = np.arange(0, 600.01, 0.1)
+    psi = 30 + 10 * np.sin(0.2 * t)
+    m = heading_metrics(t, psi, np.full_like(t, 30.0))
+    assert m["settling_time_s"] is None
+    assert abs(m["oscillation_pp_deg"] - 20) < 0.1
+
+
+def test_wrapped_error_across_north():
+    t = np.arange(0, 10, 0.1)
+    m = heading_metrics(t, np.full_like(t, 359.0), np.full_like(t, 1.0))
+    assert abs(m["steady_error_deg"] - 2.0) < 1e-9
+
+
+def test_rudder_metrics():
+    t = np.arange(0, 1.01, 0.1)
+    r = np.minimum(10 * t, 5)
+    m = rudder_metrics(t, r)
+    assert m["max_abs_deg"] == 5 and abs(m["max_rate_deg_s"] - 10) < 1e-9 and abs(m["travel_deg"] - 5) < 1e-9
+
+
+def test_float_lag_of_a_delayed_signal():
+    t = np.arange(0, 200, 0.1)
+    rg = np.where(t > 50, 3.0, 0.0) * (1 - np.exp(-(t - 50).clip(0) / 2))
+    rf = np.interp(t - 4.0, t, rg)
+    assert abs(float_lag_s(t, rf, rg, 50.0) - 4.0) < 0.11

@@ -1,0 +1,124 @@
+"""Physics properties of the WDR model (issue 2 acceptance) and structural checks."""
+import math
+from types import SimpleNamespace as NS
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from wdr_control.model import IX, OUTPUT_NAMES, build_model, load_model_file, make_env
+
+Y = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+
+@pytest.fixture(scope="module")
+def P(root):
+    return load_model_file(root / "models" / "ocean_rambler.toml")
+
+
+def run(P, variant, x0, rudder_deg, T, H=0.2, lam=8.0, current=None, dt=0.05):
+    M = build_model(P, variant)
+    env = make_env(P, NS(height_m=H, length_m=lam, direction_rad=0.0), current)
+    n = int(round(T / dt))
+    F = M.plant_step(dt).mapaccum("acc", n)
+    xa = np.concatenate([x0, [math.radians(rudder_deg), 0.0]])
+    tr = np.asarray(F(xa, math.radians(rudder_deg), env))
+    y = np.asarray(M.output_fn.map(n)(tr[:12], tr[12], tr[13], env))
+    return tr, y
+
+
+def test_mass_matrix_symmetric_and_positive(P):
+    M = build_model(P, "averaged")
+    Mf = ca.Function("M", [M.x, M.env], [M.mass_matrix_eff])
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        x = rng.normal(0, 0.2, 12)
+        A = np.asarray(Mf(x, np.zeros(8)))
+        # rigid-body part symmetric; with the Eq. (13) substitution the effective matrix is
+        # not symmetric in general but must stay well conditioned
+        assert np.all(np.linalg.eigvals(A).real > 0)
+        assert np.linalg.cond(A) < 1e3
+
+
+def test_umbilical_pendulum_is_restoring(P):
+    x0 = np.zeros(12)
+    x0[IX["theta"]] = math.radians(10)
+    tr, y = run(P, "averaged", x0, 0.0, 30.0, H=0.0)
+    th = np.degrees(tr[IX["theta"]])
+    assert np.max(np.abs(th[-100:])) < 10.0     # swings back, does not run away
+    assert np.all(np.isfinite(tr))
+
+
+def test_forward_thrust_gives_positive_pitch_and_speed(P):
+    tr, y = run(P, "averaged", np.zeros(12), 0.0, 200.0)
+    assert 0.25 < y[Y["u_G"], -1] < 0.35
+    assert math.degrees(y[Y["theta"], -1]) > 2.0
+
+
+def test_heading_offset_decays_with_zero_rudder(P):
+    """The float weathervanes towards the glider heading (MODEL-READING 6.3 item 16)."""
+    x0 = np.zeros(12)
+    x0[IX["u"]] = 0.3
+    x0[IX["psi_G"]] = math.radians(20)
+    tr, y = run(P, "resolved", x0, 0.0, 200.0)
+    d = np.degrees(tr[IX["psi_G"]] - tr[IX["psi_F"]])
+    assert abs(d[-1]) < 0.5
+    assert np.max(np.abs(d[len(d) // 2:])) < 2.0
+
+
+def test_zero_rudder_no_current_goes_straight(P):
+    tr, y = run(P, "resolved", np.zeros(12), 0.0, 300.0)
+    assert np.max(np.abs(np.degrees(tr[IX["psi_F"]]))) < 0.1
+    assert np.max(np.abs(np.degrees(tr[IX["psi_G"]]))) < 0.1
+    assert abs(tr[IX["eta"], -1]) < 0.05 and tr[IX["xi"], -1] > 50
+
+
+def test_plus_minus_rudder_give_mirrored_tracks(P):
+    tr_p, _ = run(P, "resolved", np.zeros(12), 15.0, 200.0)
+    tr_m, _ = run(P, "resolved", np.zeros(12), -15.0, 200.0)
+    assert np.max(np.abs(tr_p[IX["xi"]] - tr_m[IX["xi"]])) < 1e-6
+    assert np.max(np.abs(tr_p[IX["eta"]] + tr_m[IX["eta"]])) < 1e-6
+    assert np.max(np.abs(tr_p[IX["psi_F"]] + tr_m[IX["psi_F"]])) < 1e-9
+    assert tr_p[IX["psi_G"], -1] > 0          # positive rudder turns to starboard
+
+
+def test_no_blow_up_over_1000_s_in_half_metre_waves(P):
+    tr, y = run(P, "resolved", np.zeros(12), 20.0, 1000.0, H=0.5)
+    assert np.all(np.isfinite(tr)) and np.all(np.isfinite(y))
+    assert np.max(np.abs(np.degrees(tr[IX["theta"]]))) < 45
+    assert np.max(np.abs(tr[IX["u"]])) < 2.0
+
+
+def test_averaged_matches_resolved_mean_speed(P):
+    _, ya = run(P, "averaged", np.zeros(12), 0.0, 400.0)
+    _, yr = run(P, "resolved", np.zeros(12), 0.0, 400.0)
+    ua = ya[Y["u_G"], 4000:].mean()
+    ur = yr[Y["u_G"], 4000:].mean()
+    assert abs(ua - ur) / ur < 0.05
+
+
+def test_thrust_table_and_scaling(P):
+    assert P.table_thrust(8.0) == pytest.approx(17.51)
+    assert P.table_thrust(7.0, 3.0) == pytest.approx(np.mean([16.12, 16.86, 16.75, 17.51]), rel=1e-9)
+    assert P.mean_thrust_reference(0.4, 8.0) == pytest.approx(4 * 17.51)
+
+
+def test_steady_mean_thrust_matches_table2_within_5_percent(P):
+    _, y = run(P, "resolved", np.zeros(12), 0.0, 300.0)
+    T = y[Y["thrust"], 3000:].mean()
+    assert abs(T - 17.51) / 17.51 < 0.05
+
+
+def test_current_on_float_only_offsets_float_heading(P):
+    cur = NS(speed_mps=0.1, direction_rad=math.radians(90), acts_on="float")
+    tr, _ = run(P, "averaged", np.zeros(12), 0.0, 300.0, current=cur)
+    d = np.degrees(tr[IX["psi_G"], -1] - tr[IX["psi_F"], -1])
+    assert abs(d) > 1.0                      # a beam current on the float yaws it off the glider heading
+
+
+def test_options_change_the_model(P):
+    x = np.zeros(12); x[IX["u"]] = 0.3; x[IX["q"]] = 0.05; x[IX["theta"]] = 0.1
+    env = make_env(P, NS(height_m=0.2, length_m=8.0, direction_rad=0.0), None)
+    f0 = np.asarray(build_model(P, "resolved").f(x, 0.0, 0.3, env)).ravel()
+    f1 = np.asarray(build_model(P.with_options(coriolis_block="consistent"), "resolved").f(x, 0.0, 0.3, env)).ravel()
+    assert not np.allclose(f0, f1)

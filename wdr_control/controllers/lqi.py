@@ -1,0 +1,91 @@
+"""LQI heading controller: the model-based linear baseline (issue 3, item 5).
+
+Designed from the linearisation of the wave-averaged model (:mod:`wdr_control.analysis`)
+at the straight-running trim in the study's *nominal* environment (waves, no current: the
+controller does not know the current; its integral action on the float heading error
+removes the offset the current causes).  Discrete LQR on the ZOH-sampled lateral model
+augmented with the error integral, steady-state Kalman filter from psi_F, psi_G, r_F,
+r_G; see :mod:`wdr_control.analysis.lqi_design`.  Rudder command clipped to the model's
+limit; the integral is frozen while the command saturates (anti-windup); the estimator is
+fed the rudder the actuator will deliver (angle and rate limits).  SI units, radians.
+
+Settings (``controllers/lqi.toml``): period_s, q_heading, q_difference, q_rate,
+q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..tomlcheck import TableReader
+from .base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
+
+
+class LQI(Controller):
+    target = "float"
+
+    def __init__(self, name: str, settings: dict, context: ControlContext):
+        super().__init__(name, settings, context)
+        from ..analysis.lqi_design import LQIWeights, design_lqi
+        from ..analysis.trim import trim
+
+        r = TableReader(settings, context.source)
+        self.period_s = r.number("period_s", 0.5, positive=True, max=10.0, unit="s")
+        w = LQIWeights(
+            q_heading=r.number("q_heading", 1.0, nonnegative=True, unit="1/rad^2"),
+            q_difference=r.number("q_difference", 0.0, nonnegative=True, unit="1/rad^2"),
+            q_rate=r.number("q_rate", 1.0, nonnegative=True, unit="s^2/rad^2"),
+            q_integral=r.number("q_integral", 0.01, positive=True, unit="1/(rad s)^2"),
+            r_rudder=r.number("r_rudder", 1.0, positive=True, unit="1/rad^2"),
+            meas_heading_std_rad=math.radians(r.number("meas_heading_std_deg", 0.5, positive=True, unit="deg")),
+            meas_rate_std_rads=math.radians(r.number("meas_rate_std_deg_s", 0.3, positive=True, unit="deg/s")),
+            process_std=math.radians(r.number("process_std_deg", 0.5, positive=True, unit="deg")))
+        r.raw("description")
+        r.finish()
+        P = context.params
+        self.design = design_lqi(trim(P, context.env_nominal, 0.0), self.period_s, w)
+        self.limit = P.rudder_max
+        self.rate_step = P.rudder_rate_max * self.period_s
+        self.iF = self.design.states.index("psi_F")
+        self.iG = self.design.states.index("psi_G")
+        self.reset()
+
+    def reset(self) -> None:
+        self.x_pred = None
+        self.z = 0.0
+
+    def margins(self):
+        """Loop margins at the rudder of the design (:class:`LoopMargins`)."""
+        from ..analysis.loops import loop_margins
+        return loop_margins(self.design.loop())
+
+    def step(self, meas: Measurement, setpoint: Setpoint | None) -> float:
+        d = self.design
+        y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider])
+        if self.x_pred is None:
+            self.x_pred = np.zeros(d.Ad.shape[0])
+            self.x_pred[self.iF], self.x_pred[self.iG] = y[0], y[1]
+        x_hat = self.x_pred + d.M @ (y - d.C @ self.x_pred)
+        ref = meas.psi_float + wrap_pi(setpoint.at(meas.t_s) - meas.psi_float)
+        dx = x_hat.copy()
+        dx[self.iF] -= ref
+        dx[self.iG] -= ref
+        u = float(-(d.Kx @ dx)[0] - d.Kz * self.z) + d.trim.delta
+        cmd = max(-self.limit, min(self.limit, u))
+        err = meas.psi_float - ref
+        if cmd == u or (err > 0) == (u > 0):          # conditional integration
+            self.z += self.period_s * err
+        # rudder the actuator delivers over the next period (average of its rate-limited ramp)
+        delta0 = meas.rudder
+        move = cmd - delta0
+        if abs(move) <= self.rate_step:
+            t_star = abs(move) / max(self.rate_step / self.period_s, 1e-12)
+            applied = cmd - move * t_star / (2 * self.period_s)
+        else:
+            applied = delta0 + math.copysign(self.rate_step / 2, move)
+        self.x_pred = d.Ad @ x_hat + d.Bd[:, 0] * (applied - d.trim.delta)
+        return cmd
+
+    def log(self) -> dict[str, float]:
+        return {"lqi_integral": self.z}
