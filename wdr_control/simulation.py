@@ -59,7 +59,8 @@ class Plant:
         self.model = build_model(P, variant)
         self._step_sx = self.model.plant_step(dt)
         self.outputs = compile_function(self.model.output_fn)
-        self._blocks: dict[int, ca.Function] = {}
+        self._blocks: dict[int, _Buffered] = {}
+        self._maps: dict[int, _Buffered] = {}
 
     @classmethod
     def get(cls, P: ModelParams, variant: str, dt: float) -> "Plant":
@@ -77,39 +78,43 @@ class Plant:
             X = self._step_sx.mapaccum("acc", n)(xa, cmd, env)
             y = self.model.output_fn(X[:12, -1], X[12, -1], X[13, -1], env)
             fn = ca.Function(f"wdr_block{n}", [xa, cmd, env], [X, y])
-            self._blocks[n] = _Buffered(compile_function(fn), n, env.numel(), len(OUTPUT_NAMES))
+            self._blocks[n] = _Buffered(compile_function(fn))
         return self._blocks[n]
 
     def outputs_over(self, traj: np.ndarray, env: np.ndarray) -> np.ndarray:
         """Outputs (OUTPUT_NAMES x N) along a trajectory of augmented states (14 x N)."""
-        f = self.outputs.map(traj.shape[1])
-        return np.asarray(f(traj[:12], traj[12], traj[13], env))
+        n = traj.shape[1]
+        if n not in self._maps:
+            self._maps[n] = _Buffered(self.outputs.map(n))
+        return self._maps[n](traj[:12], traj[12], traj[13], env)[0].copy()
 
 
 class _Buffered:
-    """Call a compiled block through CasADi's buffer interface (no per-call conversions)."""
+    """Call a compiled Function through CasADi's buffer interface: inputs and outputs live
+    in preallocated column-major numpy arrays (no per-call conversions)."""
 
-    def __init__(self, fn: ca.Function, n: int, n_env: int, n_y: int):
+    def __init__(self, fn: ca.Function):
         self.fn = fn
         buf, self._call = fn.buffer()
         self._buf = buf
-        self.xa = np.zeros(14)
-        self.cmd = np.zeros(1)
-        self.env = np.zeros(n_env)
-        self._Xflat = np.zeros(14 * n)
-        self.X = self._Xflat.reshape((14, n), order="F")  # a view: column-major like CasADi
-        self.y = np.zeros(n_y)
-        for i, a in enumerate((self.xa, self.cmd, self.env)):
+        self._in = [np.zeros(fn.size_in(i), order="F") for i in range(fn.n_in())]
+        self._flat_out = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self.out = [f.reshape(fn.size_out(i), order="F") for i, f in enumerate(self._flat_out)]
+        self._flat_in = [a.reshape(-1, order="F") for a in self._in]
+        for i, a in enumerate(self._flat_in):
             buf.set_arg(i, memoryview(a))
-        buf.set_res(0, memoryview(self._Xflat))
-        buf.set_res(1, memoryview(self.y))
+        for i, a in enumerate(self._flat_out):
+            buf.set_res(i, memoryview(a))
 
-    def __call__(self, xa, cmd, env):
-        self.xa[:] = xa
-        self.cmd[0] = cmd
-        self.env[:] = env
+    def __call__(self, *args):
+        for dst, a in zip(self._in, args):
+            a = np.asarray(a, float)
+            if a.size == dst.size:
+                dst[...] = a.reshape(dst.shape, order="F")
+            else:                                  # broadcast a column over mapped columns
+                dst[...] = a.reshape(-1, 1)
         self._call()
-        return self.X, self.y
+        return self.out
 
 
 def initial_state(study: Study) -> np.ndarray:
@@ -188,6 +193,7 @@ def simulate(study: Study, spec: ControllerSpec | Controller,
                 arr = logs[key] = np.full(n_blocks, np.nan)
             arr[k] = val
         X, yv = block(xa, cmd, env_true)
+        yv = yv.ravel()
         traj[:, 1 + k * n:1 + (k + 1) * n] = X
         xa = X[:, -1].copy()
         y = yv.copy()
