@@ -112,13 +112,38 @@ def closed_loop_poles(L) -> np.ndarray:
 W_MIN = 1e-6   # rad/s
 
 
+def _grid_margins(L, n: int = 6000):
+    """Margins of a discrete loop from its frequency response on a dense log grid up to
+    the Nyquist frequency (python-control's polynomial method is ill-conditioned for the
+    19-state LQI loop and its FRD fallback is slow and noisy)."""
+    w = np.logspace(-5, math.log10(math.pi / L.dt) - 1e-9, n)
+    Lj = control.frequency_response(L, w).complex.ravel()
+    mag, ph = np.abs(Lj), np.unwrap(np.angle(Lj))
+    gms, wpcs, pms, wgcs = [], [], [], []
+    k180 = (ph + math.pi) / (2 * math.pi)
+    for i in np.nonzero(np.diff(np.floor(k180)))[0]:
+        f = (np.round(k180[i + 1]) - k180[i]) / (k180[i + 1] - k180[i])
+        wpcs.append(w[i] * (w[i + 1] / w[i]) ** f)
+        gms.append(1 / (mag[i] * (mag[i + 1] / mag[i]) ** f))
+    lm = np.log(mag)
+    for i in np.nonzero(np.diff(np.sign(lm)))[0]:
+        f = -lm[i] / (lm[i + 1] - lm[i])
+        wgcs.append(w[i] * (w[i + 1] / w[i]) ** f)
+        p = ph[i] + f * (ph[i + 1] - ph[i])
+        pms.append(math.degrees((p + 2 * math.pi) % (2 * math.pi) - math.pi))   # PM = 180 + phase, wrapped
+    return np.array(gms), np.array(pms), np.abs(1 + Lj), np.array(wpcs), np.array(wgcs)
+
+
 def loop_margins(L) -> LoopMargins:
     """Gain/phase margins (``control.stability_margins``), crossovers and closed-loop poles."""
-    import warnings
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        gm, pm, sm, wpc, wgc, wms = control.stability_margins(L)
-        gms, _, _, wpcs, _, _ = control.stability_margins(L, returnall=True)
+    if control.isdtime(L, strict=True):
+        gms, pms, sms, wpcs, wgcs = _grid_margins(L)
+    else:
+        gms, pms, sms, wpcs, wgcs, _ = control.stability_margins(L, returnall=True, method="poly")
+    pms, wgcs = np.atleast_1d(pms), np.atleast_1d(wgcs)
+    j = int(np.argmin(np.abs(pms))) if len(pms) else -1
+    pm, wgc = (pms[j], wgcs[j]) if j >= 0 else (math.inf, math.nan)
+    sm = float(np.min(sms)) if len(np.atleast_1d(sms)) else math.nan
     poles = closed_loop_poles(L)
     if control.isdtime(L, strict=True):
         stable = bool(np.all(np.abs(poles) < 1 - 1e-9))
