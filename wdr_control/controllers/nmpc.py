@@ -119,6 +119,7 @@ class NMPC(Controller):
         xs, d0, d1, c = ca.SX.sym("x", nx), ca.SX.sym("d0"), ca.SX.sym("d1"), ca.SX.sym("c", 2)
         Fk = ca.Function("nmpc_interval", [xs, d0, d1, c],
                          [self.pred.step_ramp(xs, d0, d1, c, Ts, self.substeps)])
+        self._interval = Fk
         Fmap = Fk.map(N)
         nw = nx * (N + 1) + N
         w = ca.MX.sym("w", nw)
@@ -196,9 +197,16 @@ class NMPC(Controller):
         return np.concatenate([est.xr, [meas.rudder], est.current_ne, [est.rudder_bias], sp])
 
     def _initial_guess(self, est, meas) -> np.ndarray:
+        """Cold start: roll the prediction model out with the measured rudder held (no gaps)."""
         w = np.zeros(self.nw)
-        for k in range(self.N + 1):
-            w[self._ix[k]] = est.xr
+        x = np.asarray(est.xr, float)
+        d = meas.rudder + est.rudder_bias
+        w[self._ix[0]] = x
+        for k in range(self.N):
+            x = np.array(self._interval(x, d, d, est.current_ne)).ravel()
+            if not np.all(np.isfinite(x)):
+                x = w[self._ix[k]]
+            w[self._ix[k + 1]] = x
         w[self._id] = meas.rudder
         return w
 
@@ -216,6 +224,9 @@ class NMPC(Controller):
         for _ in range(iters):
             H, g, A, gval, _cost = self._qp_data(w, p)
             gval = np.array(gval).ravel()
+            if not (np.all(np.isfinite(gval)) and np.all(np.isfinite(H.nonzeros()))
+                    and np.all(np.isfinite(A.nonzeros()))):
+                return w, False, "prediction model not finite at the linearisation point"
             sol = self._qp(h=H, g=g, a=A, lba=self._lbg - gval, uba=self._ubg - gval,
                            lbx=self._lbw - w, ubx=self._ubw - w)
             st = self._qp.stats()

@@ -70,20 +70,25 @@ class CurrentEKF:
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
         self.x0 = None if x0 is None else reduce_state(x0)
-        z = ca.SX.sym("z", NZ)
-        Pm = ca.SX.sym("P", NZ, NZ)
-        d = ca.SX.sym("delta")
-        cmd = ca.SX.sym("cmd")
-        xr, c, b = z[:10], z[IC], z[IB]
-        x_next, _ = pred.step_actuator(xr, d, cmd, c, b, self.Ts, substeps)
-        z_next = ca.vertcat(x_next, c, b)
-        F = ca.jacobian(z_next, z)
-        Q = ca.diag(self._q() ** 2 * self.Ts)
-        P_next = F @ Pm @ F.T + Q
-        fn = ca.Function("ekf_predict", [z, Pm, d, cmd], [z_next, P_next])
-        y = pred.h(xr, d + b, c)
-        H = ca.jacobian(y, z)
-        hn = ca.Function("ekf_meas", [z, d], [y, H])
+        # one actuator sub-step as an SX function; the period is an MX chain of calls to it
+        # (small generated code), its Jacobian by AD through those calls
+        h = self.Ts / substeps
+        zs, ds, cs = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd")
+        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], zs[IB], h, 1)
+        sub = ca.Function("ekf_substep", [zs, ds, cs], [ca.vertcat(xs1, zs[10:]), ds1])
+        z = ca.MX.sym("z", NZ)
+        d = ca.MX.sym("delta")
+        cmd = ca.MX.sym("cmd")
+        zk, dk = z, d
+        for _ in range(substeps):
+            zk, dk = sub(zk, dk, cmd)
+        F = ca.jacobian(zk, z)
+        fn = ca.Function("ekf_predict", [z, d, cmd], [zk, F])
+        zh, dh = ca.SX.sym("z", NZ), ca.SX.sym("delta")
+        y = pred.h(zh[:10], dh + zh[IB], zh[IC])
+        H = ca.jacobian(y, zh)
+        hn = ca.Function("ekf_meas", [zh, dh], [y, H])
+        self._Qd = np.diag(self._q() ** 2 * self.Ts)
         self._predict = compile_function(fn) if compile else fn
         self._meas = compile_function(hn) if compile else hn
         hs = getattr(sensors, "heading_std_rad", 0.0) or 0.0
@@ -134,8 +139,9 @@ class CurrentEKF:
 
     def step(self, meas, cmd_prev: float) -> Estimate:
         """Predict from the previous sample with the command sent then, update with ``meas``."""
-        zn, Pn = self._predict(self.z, self.P, self._delta_prev, cmd_prev)
-        self.z, self.P = np.array(zn).ravel(), np.array(Pn)
+        zn, F = self._predict(self.z, self._delta_prev, cmd_prev)
+        F = np.array(F)
+        self.z, self.P = np.array(zn).ravel(), F @ self.P @ F.T + self._Qd
         self._update(meas)
         self._delta_prev = meas.rudder
         return self.estimate()
