@@ -100,9 +100,11 @@ def test_sine_response_matches_bode(w):
         assert abs(dphi) < 10.0, name
 
 
-def test_float_lag_near_time_domain_lag():
+def test_float_lag_near_time_domain_lag(root):
+    from wdr_control.validation import steering
+    measured = steering(root / "studies" / "paper_steering.toml")[0]["float_lag_s"]
     lag = float_lag(linearize(trim(P, ENV0)))
-    assert abs(lag.delay0_s - 5.6) <= 0.35 * 5.6
+    assert abs(lag.delay0_s - measured) <= 0.35 * measured
     assert lag.phase_deg_at(0.05) < 0
     assert abs(lag.delay_at(0.01) - lag.delay0_s) < 0.2    # flat at low frequency
 

@@ -78,7 +78,11 @@ def longitudinal(study_path: Path):
 
 
 def steering(study_path: Path):
-    st = load_study(study_path)
+    return steering_of(load_study(study_path))
+
+
+def steering_of(st):
+    """Steady yaw rates, float lag and heading difference of an open-loop rudder-step study."""
     res = simulate(st, st.controllers[0])
     c = res.columns
     t = c["t_s"]

@@ -70,7 +70,7 @@ def _run(args, gains, which):
         out = Path(args.out) if args.out else Path("results") / "analysis"
         out.mkdir(parents=True, exist_ok=True)
         if which == "bode":
-            files.append(plots.bode_figure(A, out / "bode_float_lag.png"))
+            files.append(plots.bode_figure(A, out / "bode_float_lag.png", _time_domain_lag(study)))
             files.append(plots.loop_bode_figure(A, out / "bode_loops.png"))
         else:
             files.append(plots.rlocus_figure(A, out / "rlocus_pid.png"))
@@ -84,13 +84,35 @@ def _run(args, gains, which):
         print(f"float lag: low-frequency delay {lag['delay_s']:.2f} s, phase at 0.05 rad/s "
               f"{lag['phase_deg_at_0p05_rad_s']:.1f} deg")
         for k, v in m.items():
-            print(f"{k}: PM {_f(v['pm_deg'])} deg at {_f(v['wgc_rad_s'], 3)} rad/s, GM {_f(v['gm_db'])} dB at "
-                  f"{_f(v['wpc_rad_s'], 3)} rad/s, {'stable' if v['stable'] else 'UNSTABLE'}")
+            gm = (f"GM {_f(v['gm_db'])} dB at {_f(v['wpc_rad_s'], 3)} rad/s" if v["gm_db"] is not None
+                  else "GM infinite (no phase crossover)")
+            print(f"{k}: PM {_f(v['pm_deg'])} deg at {_f(v['wgc_rad_s'], 3)} rad/s, {gm}, "
+                  f"{'stable' if v['stable'] else 'UNSTABLE'}")
         for k, v in data["stable_kp_range"].items():
-            print(f"{k}: stable for kp in ({_f(v['kp_min'], 4)}, {_f(v['kp_max'], 3)})")
+            lo = "0" if v["kp_min"] is None else _f(v["kp_min"], 4)
+            hi = "infinity" if v["kp_max"] is None else _f(v["kp_max"], 3)
+            print(f"{k}: closed loop stable for kp in ({lo}, {hi}), ki and kd fixed")
         for f in files:
             print(f"wrote {f}")
     return 0
+
+
+def _time_domain_lag(study) -> float | None:
+    """Float lag measured on the nonlinear model (the validation's steering case, with the
+    study's vehicle), for comparison on the Bode figure."""
+    from dataclasses import replace
+
+    from ..config import load_study
+    from ..tomlcheck import project_root
+    from ..validation import steering_of
+
+    path = project_root() / "studies" / "paper_steering.toml"
+    if not path.is_file():
+        return None
+    st = load_study(path)
+    if study is not None:
+        st = replace(st, model=study.model)
+    return steering_of(st)[0]["float_lag_s"]
 
 
 def _f(v, nd=1):

@@ -13,8 +13,6 @@ import numpy as np  # noqa: E402
 
 from .loops import kp_locus_system  # noqa: E402
 
-TIME_DOMAIN_LAG_S = 5.6   # calibration: cross-correlation of yaw rates after a rudder change
-
 
 def _bode_data(sys, w):
     r = control.frequency_response(sys, w)
@@ -24,7 +22,9 @@ def _bode_data(sys, w):
     return 20 * np.log10(np.abs(c)), np.degrees(ph)
 
 
-def bode_figure(A, path: Path) -> Path:
+def bode_figure(A, path: Path, time_domain_lag_s: float | None = None) -> Path:
+    """Bode plots of the three transfer functions and the equivalent delay; the float lag
+    measured in the time domain (``wdr_control.validation.steering``) is drawn when given."""
     lag = A.lag
     w = lag.omega
     fig, ax = plt.subplots(3, 1, figsize=(8, 10), sharex=True)
@@ -45,7 +45,9 @@ def bode_figure(A, path: Path) -> Path:
                     f"heading {math.degrees(A.trim.heading_rad):.0f} deg")
     ax[2].semilogx(w, lag.delay_s, label="tau(w) = -phase(psi_F/psi_G)/w")
     ax[2].axhline(lag.delay0_s, color="k", ls="--", lw=1, label=f"low-frequency delay {lag.delay0_s:.2f} s")
-    ax[2].axhline(TIME_DOMAIN_LAG_S, color="C1", ls=":", lw=1.5, label=f"time-domain lag {TIME_DOMAIN_LAG_S} s (calibration)")
+    if time_domain_lag_s is not None:
+        ax[2].axhline(time_domain_lag_s, color="C1", ls=":", lw=1.5,
+                      label=f"time-domain lag {time_domain_lag_s:.1f} s (nonlinear model, +-20 deg steering)")
     ax[2].set_ylabel("equivalent delay (s)")
     ax[2].set_xlabel("frequency (rad/s)")
     ax[2].set_ylim(0, max(8.0, 1.2 * float(np.nanmax(lag.delay_s[w < 1]))))
