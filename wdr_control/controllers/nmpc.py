@@ -157,15 +157,35 @@ class NMPC(Controller):
         self._lbw, self._ubw = lbw, ubw
         self.nw, self.npar = nw, npar
         if self.solver == "rti":
+            # Gauss-Newton data.  The residuals are linear in w, so Jr and H = Jr'Jr are
+            # constant; the dynamics Jacobian comes from an SX Jacobian of one interval,
+            # mapped over the horizon and placed into A through a linear stand-in of g.
+            xn_s = Fk(xs, d0, d1, c)
+            FJ = ca.Function("nmpc_interval_jac", [xs, d0, d1, c],
+                             [xn_s, ca.jacobian(xn_s, ca.vertcat(xs, d0, d1))])
+            Xn2, Jall = FJ.map(N)(X[:, :N], (Dprev + bias).T, (D + bias).T, ca.repmat(cur, 1, N))
+            wl = ca.MX.sym("wl", nw)
+            Xl = ca.horzcat(*[wl[ix[k].tolist()] for k in range(N + 1)])
+            Dl = ca.vertcat(*[wl[int(i)] for i in idd])
+            Dlp = ca.vertcat(0, Dl[:-1])
+            gl = [Xl[:, 0]]
+            for k in range(N):
+                Jk = Jall[:, 12 * k:12 * (k + 1)]
+                gl.append(Xl[:, k + 1] - ca.mtimes(Jk[:, :nx], Xl[:, k]) - Jk[:, nx] * Dlp[k] - Jk[:, nx + 1] * Dl[k])
+            gl.append(Dl - Dlp)
+            Jg = ca.jacobian(ca.vertcat(*gl), wl)
+            gval = ca.vertcat(X[:, 0] - x_hat, ca.vec(X[:, 1:] - Xn2), D - Dprev)
             Jr = ca.jacobian(resv, w)
-            Jg = ca.jacobian(g, w)
-            H = ca.mtimes(Jr.T, Jr) + self.levenberg * ca.MX.eye(nw)
-            gr = ca.mtimes(Jr.T, resv)
+            jr_fn = ca.Function("nmpc_jr", [w, p], [Jr])
+            Jr_num = ca.sparsify(jr_fn(np.zeros(nw), np.zeros(npar)))
+            H = ca.mtimes(Jr_num.T, Jr_num) + self.levenberg * ca.DM.eye(nw)
+            self._H = ca.sparsify(H)
+            gr = ca.mtimes(Jr_num.T, resv)
             cost = 0.5 * ca.sumsqr(resv)
-            qp_fn = ca.Function(f"nmpc_qp_{N}", [w, p], [H, gr, Jg, g, cost], ["w", "p"],
-                                ["H", "g", "A", "gval", "cost"])
+            qp_fn = ca.Function(f"nmpc_qp_{N}", [w, p], [gr, Jg, gval, cost], ["w", "p"],
+                                ["g", "A", "gval", "cost"])
             self._qp_data = compiled.compile_function(qp_fn) if self.use_compile else qp_fn
-            self._qp = ca.conic("nmpc_qrqp", "qrqp", {"h": H.sparsity(), "a": Jg.sparsity()},
+            self._qp = ca.conic("nmpc_qrqp", "qrqp", {"h": self._H.sparsity(), "a": Jg.sparsity()},
                                 {"print_iter": False, "print_header": False, "print_info": False,
                                  "error_on_fail": False})
         else:
@@ -222,9 +242,10 @@ class NMPC(Controller):
     def _solve_rti(self, w, p, iters):
         ok = True
         for _ in range(iters):
-            H, g, A, gval, _cost = self._qp_data(w, p)
+            g, A, gval, _cost = self._qp_data(w, p)
+            H = self._H
             gval = np.array(gval).ravel()
-            if not (np.all(np.isfinite(gval)) and np.all(np.isfinite(H.nonzeros()))
+            if not (np.all(np.isfinite(gval))
                     and np.all(np.isfinite(A.nonzeros()))):
                 return w, False, "prediction model not finite at the linearisation point"
             sol = self._qp(h=H, g=g, a=A, lba=self._lbg - gval, uba=self._ubg - gval,
