@@ -293,7 +293,7 @@ class NMPC(Controller):
         if not self._first:
             self._solve_ms.append(ms)
         if ok and not self._first and ms > self.max_solve_ms:
-            ok, why = False, f"slow solve ({ms:.0f} ms > {self.max_solve_ms:g} ms)"
+            ok, why = False, f"slow solve (> {self.max_solve_ms:g} ms)"
         if ok:
             self._w = w
         else:
