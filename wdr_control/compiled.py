@@ -53,6 +53,8 @@ def compile_function(fn: ca.Function, *, opt: str = "-O2", extra: list[ca.Functi
     lib = cache_dir() / f"{name}_{h}.so"
     if not lib.is_file():
         t0 = time.perf_counter()
+        print(f"wdr-control: compiling {name} to C ({opt}; first run only, cached in {cache_dir()}) ...",
+              file=sys.stderr, flush=True)
         with tempfile.TemporaryDirectory() as tmp:
             src = f"{name}_{h}.c"
             cg = ca.CodeGenerator(src, {"with_header": False})
@@ -63,4 +65,6 @@ def compile_function(fn: ca.Function, *, opt: str = "-O2", extra: list[ca.Functi
                            check=True, capture_output=True)
             os.replace(out, lib)  # atomic: a half-built library is never picked up
         LAST_BUILD_S[name] = time.perf_counter() - t0
+        if LAST_BUILD_S[name] > 5:
+            print(f"wdr-control: compiled {name} in {LAST_BUILD_S[name]:.0f} s", file=sys.stderr, flush=True)
     return ca.external(name, str(lib))

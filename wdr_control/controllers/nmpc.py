@@ -184,7 +184,8 @@ class NMPC(Controller):
             cost = 0.5 * ca.sumsqr(resv)
             qp_fn = ca.Function(f"nmpc_qp_{N}", [w, p], [gr, Jg, gval, cost], ["w", "p"],
                                 ["g", "A", "gval", "cost"])
-            self._qp_data = compiled.compile_function(qp_fn) if self.use_compile else qp_fn
+            # -O1: half the first-build time of -O2 (77 s vs 150 s) for the same solve time (11.5 vs 10.9 ms)
+            self._qp_data = compiled.compile_function(qp_fn, opt="-O1") if self.use_compile else qp_fn
             self._qp = ca.conic("nmpc_qrqp", "qrqp", {"h": self._H.sparsity(), "a": Jg.sparsity()},
                                 {"print_iter": False, "print_header": False, "print_info": False,
                                  "error_on_fail": False})

@@ -89,7 +89,7 @@ class CurrentEKF:
         H = ca.jacobian(y, zh)
         hn = ca.Function("ekf_meas", [zh, dh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
-        self._predict = compile_function(fn) if compile else fn
+        self._predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
         self._meas = compile_function(hn) if compile else hn
         hs = getattr(sensors, "heading_std_rad", 0.0) or 0.0
         rs = getattr(sensors, "yaw_rate_std_rads", 0.0) or 0.0
