@@ -129,3 +129,18 @@ def test_solver_statistics_and_logs(default_runs):
     assert s["solves"] >= 590
     for k in ("current_north_est_mps", "current_east_est_mps", "solve_ms"):
         assert k in res.columns
+
+
+def test_step_schedule_with_sensor_noise(step_study):
+    st = dataclasses.replace(step_study, sensors=Sensors(math.radians(0.5), math.radians(0.2), 0.02, 11))
+    res = simulate(st, _spec(st, "nmpc"))
+    c = res.columns
+    sched = st.setpoint.schedule
+    horizon = _spec(st, "nmpc").settings["horizon_steps"] * _spec(st, "nmpc").settings["period_s"]
+    ends = [t - horizon for t, _ in sched[1:]] + [st.duration_s + 1.0]
+    for (t0, h), t1 in zip(sched, ends):
+        seg = (c["t_s"] >= t0) & (c["t_s"] < t1)
+        m = heading_metrics(c["t_s"][seg], c["psi_float_deg"][seg], c["setpoint_deg"][seg], (t0,))
+        assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, (t0, m)
+        assert abs(m["steady_error_deg"]) <= 1.0, (t0, m)
+    assert res.solver["failures"] == 0

@@ -199,10 +199,12 @@ def simulate(study: Study, spec: ControllerSpec | Controller,
         y = yv.copy()
         if not np.all(np.isfinite(xa)):
             raise FloatingPointError(f"simulation diverged at t = {t:.1f} s with controller {ctl.name!r}")
-        if progress is not None and (k + 1) / n_blocks >= next_report:
+        if progress is not None and (k + 1) / n_blocks >= next_report and k + 1 < n_blocks:
             progress((k + 1) / n_blocks)
             next_report += 0.05
     wall = time.perf_counter() - wall0
+    if progress is not None and next_report <= 1.0 + 1e-9:
+        progress(1.0)
     cols = _record(study, plant, traj, env_true, cmds, n, logs)
     sched = study.setpoint.change_times() if study.setpoint else []
     return SimResult(controller=ctl.name, target=ctl.target, columns=cols, solver=ctl.stats(),
