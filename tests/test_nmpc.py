@@ -101,18 +101,7 @@ def test_nmpc_iae_lower_than_pid_and_lqi(runs, request):
 
 def test_step_schedule_every_step_settles(step_runs, step_study):
     res = step_runs["nmpc"]
-    c = res.columns
-    sched = step_study.setpoint.schedule
-    # The NMPC previews the known schedule and starts the next turn up to one horizon early,
-    # so each step is judged from its change time until one horizon before the next change.
-    horizon = _spec(step_study, "nmpc").settings["horizon_steps"] * _spec(step_study, "nmpc").settings["period_s"]
-    ends = [t - horizon for t, _ in sched[1:]] + [step_study.duration_s + 1.0]
-    for (t0, h), t1 in zip(sched, ends):
-        seg = (c["t_s"] >= t0) & (c["t_s"] < t1)
-        m = heading_metrics(c["t_s"][seg], c["psi_float_deg"][seg], c["setpoint_deg"][seg], (t0,))
-        assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, (t0, m)
-        assert abs(m["steady_error_deg"]) <= 0.5, (t0, m)
-    assert res.solver["failures"] == 0
+    _check_every_step(res, step_study, 0.5)
     _check_rudder(res, step_study)
 
 
@@ -133,14 +122,21 @@ def test_solver_statistics_and_logs(default_runs):
 
 def test_step_schedule_with_sensor_noise(step_study):
     st = dataclasses.replace(step_study, sensors=Sensors(math.radians(0.5), math.radians(0.2), 0.02, 11))
-    res = simulate(st, _spec(st, "nmpc"))
+    _check_every_step(simulate(st, _spec(st, "nmpc")), st, 1.0)
+
+
+def _check_every_step(res, study, steady_max_deg):
+    """Each set-point step settles within +-2 deg in <= 90 s with |steady error| <= steady_max_deg.
+    The NMPC previews the known schedule and starts the next turn up to one horizon early,
+    so each step is judged from its change time until one horizon before the next change."""
     c = res.columns
-    sched = st.setpoint.schedule
-    horizon = _spec(st, "nmpc").settings["horizon_steps"] * _spec(st, "nmpc").settings["period_s"]
-    ends = [t - horizon for t, _ in sched[1:]] + [st.duration_s + 1.0]
+    sched = study.setpoint.schedule
+    spec = _spec(study, "nmpc")
+    horizon = spec.settings["horizon_steps"] * spec.settings["period_s"]
+    ends = [t - horizon for t, _ in sched[1:]] + [study.duration_s + 1.0]
     for (t0, h), t1 in zip(sched, ends):
         seg = (c["t_s"] >= t0) & (c["t_s"] < t1)
         m = heading_metrics(c["t_s"][seg], c["psi_float_deg"][seg], c["setpoint_deg"][seg], (t0,))
         assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, (t0, m)
-        assert abs(m["steady_error_deg"]) <= 1.0, (t0, m)
+        assert abs(m["steady_error_deg"]) <= steady_max_deg, (t0, m)
     assert res.solver["failures"] == 0
