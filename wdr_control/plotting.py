@@ -43,9 +43,7 @@ def plot_study(results, out: Path, title: str) -> list[Path]:
         axs[1].plot(d["t_s"], d["r_glider_deg_s"], color=c, lw=0.8, ls="--", label=f"{res.controller}: glider")
     axs[0].set(ylabel="rudder angle (deg)", title=f"{title}: rudder and yaw rates")
     axs[1].set(xlabel="time (s)", ylabel="yaw rate (deg/s)")
-    for a in axs:
-        a.grid(alpha=0.3)
-        a.legend(fontsize=8, ncol=2)
+    _decorate(axs, ncol=2)
     files.append(_save(fig, out / "rudder_yaw_rates.png"))
 
     fig, axs = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
@@ -55,9 +53,7 @@ def plot_study(results, out: Path, title: str) -> list[Path]:
         axs[1].plot(d["t_s"], d["phi_deg"], color=c, lw=0.8, label=res.controller)
     axs[0].set(ylabel="umbilical pitch θ (deg)", title=f"{title}: umbilical attitude")
     axs[1].set(xlabel="time (s)", ylabel="umbilical roll φ (deg)")
-    for a in axs:
-        a.grid(alpha=0.3)
-        a.legend(fontsize=8)
+    _decorate(axs)
     files.append(_save(fig, out / "umbilical.png"))
 
     fig, ax = plt.subplots(figsize=(7, 7))
@@ -68,8 +64,7 @@ def plot_study(results, out: Path, title: str) -> list[Path]:
     ax.plot([0], [0], "k+", ms=10, label="start")
     ax.set(xlabel="east (m)", ylabel="north (m)", title=f"{title}: track of the WDR centre of gravity")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _decorate(ax)
     files.append(_save(fig, out / "track.png"))
 
     solv = [(r, c) for r, c in zip(results, cols) if "solve_ms" in r.columns]
@@ -78,8 +73,7 @@ def plot_study(results, out: Path, title: str) -> list[Path]:
         for res, c in solv:
             ax.plot(res.columns["t_s"], res.columns["solve_ms"], color=c, lw=0.8, label=res.controller)
         ax.set(xlabel="time (s)", ylabel="solve time per step (ms)", title=f"{title}: controller solve time")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        _decorate(ax)
         files.append(_save(fig, out / "solve_time.png"))
     est = [(r, c) for r, c in zip(results, cols) if "current_north_est_mps" in r.columns]
     if est:
@@ -93,11 +87,16 @@ def plot_study(results, out: Path, title: str) -> list[Path]:
                 axs[1].plot(d["t_s"], d["current_east_true_mps"], color="k", ls=":", label="true")
         axs[0].set(ylabel="current north (m/s)", title=f"{title}: estimated vs true current")
         axs[1].set(xlabel="time (s)", ylabel="current east (m/s)")
-        for a in axs:
-            a.grid(alpha=0.3)
-            a.legend(fontsize=8)
+        _decorate(axs)
         files.append(_save(fig, out / "current_estimate.png"))
     return files
+
+
+def _decorate(axes, **legend_kw) -> None:
+    """Grid and legend on one or several axes."""
+    for a in np.atleast_1d(axes):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, **legend_kw)
 
 
 def _save(fig, path: Path) -> Path:
