@@ -82,6 +82,13 @@ def cmd_validate(args) -> int:
                           as_json=args.json, plots=not args.no_plots)
 
 
+def add_output_options(p: argparse.ArgumentParser, out_help: str, json_help: str, plots_help: str) -> None:
+    """The --out DIR / --json / --no-plots options every command shares."""
+    p.add_argument("--out", metavar="DIR", help=out_help)
+    p.add_argument("--json", action="store_true", help=json_help)
+    p.add_argument("--no-plots", action="store_true", help=plots_help)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="wdr-control",
@@ -94,16 +101,14 @@ def build_parser() -> argparse.ArgumentParser:
                                    "print a metrics table; write DIR/metrics.json, DIR/<controller>.csv "
                                    "(rows every 0.1 s) and PNG plots.")
     r.add_argument("study", nargs="?", help="study TOML file (default: studies/default.toml, the paper scenario)")
-    r.add_argument("--out", metavar="DIR", help="results folder (default: results/<study name>/)")
-    r.add_argument("--json", action="store_true", help="print metrics.json alone on stdout (progress on stderr)")
-    r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    add_output_options(r, "results folder (default: results/<study name>/)",
+                       "print metrics.json alone on stdout (progress on stderr)", "skip the PNG plots")
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="reproduce the paper's Section 4 and compare (exit 1 if out of tolerance)",
                        description="Run the paper's cases (studies/paper_*.toml), print "
                                    "'quantity | paper | model | tolerance | ok', write figures like Figs. 4-12.")
-    v.add_argument("--out", metavar="DIR", help="figures folder (default: results/validation/)")
-    v.add_argument("--json", action="store_true", help="print the validation JSON alone on stdout")
-    v.add_argument("--no-plots", action="store_true", help="skip the figures")
+    add_output_options(v, "figures folder (default: results/validation/)",
+                       "print the validation JSON alone on stdout", "skip the figures")
     v.set_defaults(func=cmd_validate)
     try:
         from .analysis.commands import add_parsers

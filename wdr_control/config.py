@@ -7,7 +7,7 @@ See ``studies/default.toml`` for the keys; angles in files are degrees clockwise
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 

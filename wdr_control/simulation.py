@@ -9,7 +9,6 @@ recorded columns (names ending ``_deg``).
 """
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from dataclasses import dataclass, field

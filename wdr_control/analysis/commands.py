@@ -10,24 +10,26 @@ from ..tomlcheck import ConfigError
 from .loops import PAPER_PID, PIDGains
 
 
+_OUTPUT_HELP = ("folder for the PNGs (default: results/analysis/)", "print the analysis JSON alone on stdout",
+                "skip the PNGs")
+
+
 def add_parsers(sub) -> None:
+    from ..cli import add_output_options
+
     b = sub.add_parser("bode", help="linear analysis: Bode plots of the float lag, margins (JSON)",
                        description="Trim and linearise the wave-averaged model for the study's waves/current, "
                                    "plot rudder->psi_G, rudder->psi_F, psi_G->psi_F (phase unwrapped), the "
                                    "equivalent delay, and the loop transfer functions with their margins.")
     b.add_argument("study", nargs="?", help="study TOML (default: studies/default.toml, the paper case)")
-    b.add_argument("--out", metavar="DIR", help="folder for the PNGs (default: results/analysis/)")
-    b.add_argument("--json", action="store_true", help="print the analysis JSON alone on stdout")
-    b.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    add_output_options(b, *_OUTPUT_HELP)
     b.set_defaults(func=cmd_bode)
     r = sub.add_parser("rlocus", help="linear analysis: root loci of the PID on the float and the glider heading",
                        description="Root locus over the proportional gain (ki, kd fixed) for the float and the "
                                    "glider loop, the paper's gain and the stability limit marked.")
     r.add_argument("study", nargs="?", help="study TOML (default: studies/default.toml, the paper case)")
     r.add_argument("--controller", metavar="NAME", help="PID entry of the study whose gains to use (default: paper PID)")
-    r.add_argument("--out", metavar="DIR", help="folder for the PNGs (default: results/analysis/)")
-    r.add_argument("--json", action="store_true", help="print the analysis JSON alone on stdout")
-    r.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    add_output_options(r, *_OUTPUT_HELP)
     r.set_defaults(func=cmd_rlocus)
 
 

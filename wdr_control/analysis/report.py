@@ -1,7 +1,6 @@
 """One-call analysis of a study's scenario (used by the CLI; no plotting here)."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -9,7 +8,7 @@ import numpy as np
 from ..model import make_env
 from .lag import FloatLag, float_lag
 from .linearize import linearize
-from .loops import PAPER_PID, LoopMargins, PIDGains, critical_gain, loop_margins, pid_loop
+from .loops import PAPER_PID, PIDGains, critical_gain, loop_margins, pid_loop
 from .lqi_design import LQIDesign, design_lqi
 from .trim import Trim, trim
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import IX, OUTPUT_NAMES, ModelParams
-from ._cache import TRIM_UNKNOWNS, model_functions
+from ._cache import model_functions
 
 
 MIN_SPEED = 1e-3  # m/s: below this there is no steering way (calm water gives no thrust)

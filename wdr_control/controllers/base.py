@@ -22,8 +22,8 @@ Minimal user controller (plug into a study with ``type = "python"``, ``class = "
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Sequence
 
 import numpy as np
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from wdr_control.compiled import compile_function
 
-from .prediction import MEAS_NAMES, RIX, PredictionModel, reduce_state
+from .prediction import RIX, PredictionModel, reduce_state
 
 NZ = 13
 IC = slice(10, 12)   # current (north, east) in z

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from wdr_control.model import IX, OUTPUT_NAMES, build_model
+from wdr_control.model.wdr import rk4, rudder_after_step
 
 REDUCED_NAMES = ("phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
 RIX = {n: i for i, n in enumerate(REDUCED_NAMES)}
@@ -77,35 +78,23 @@ class PredictionModel:
         """RK4 over ``dt`` s in ``substeps`` steps with the rudder ramping linearly from
         ``d0`` to ``d1`` (rad) -- the rate-limited actuator within one control period."""
         h = dt / substeps
+        f = lambda x_, d_: self.f(x_, d_, c)
+        ramp = lambda a: d0 + (d1 - d0) * a
         x = xr
         for i in range(substeps):
-            a0, a1 = i / substeps, (i + 0.5) / substeps
-            a2 = (i + 1) / substeps
-            da, db, dc = d0 + (d1 - d0) * a0, d0 + (d1 - d0) * a1, d0 + (d1 - d0) * a2
-            k1 = self.f(x, da, c)
-            k2 = self.f(x + h / 2 * k1, db, c)
-            k3 = self.f(x + h / 2 * k2, db, c)
-            k4 = self.f(x + h * k3, dc, c)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = rk4(f, x, h, ramp(i / substeps), ramp((i + 0.5) / substeps), ramp((i + 1) / substeps))
         return x
 
     def step_actuator(self, xr, delta, cmd, c, bias, dt: float, substeps: int):
         """RK4 over ``dt`` s with the plant's actuator: rudder ``delta`` (rad) moves toward the
         clipped command ``cmd`` at the model's maximum rate; the model sees ``rudder + bias``.
         Returns (xr_next, delta_next)."""
-        P = self.params
         h = dt / substeps
-        target = ca.fmin(ca.fmax(cmd, -P.rudder_max), P.rudder_max)
+        f = lambda x_, d_: self.f(x_, d_, c)
         x, dl = xr, delta
         for _ in range(substeps):
-            step = P.rudder_rate_max * h
-            d_new = dl + ca.fmin(ca.fmax(target - dl, -step), step)
+            d_new = rudder_after_step(self.params, dl, cmd, h)
             dm0, dm1 = dl + bias, d_new + bias
-            dmh = 0.5 * (dm0 + dm1)
-            k1 = self.f(x, dm0, c)
-            k2 = self.f(x + h / 2 * k1, dmh, c)
-            k3 = self.f(x + h / 2 * k2, dmh, c)
-            k4 = self.f(x + h * k3, dm1, c)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = rk4(f, x, h, dm0, 0.5 * (dm0 + dm1), dm1)
             dl = d_new
         return x, dl

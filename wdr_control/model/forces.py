@@ -20,19 +20,16 @@ def assemble(P: ModelParams, RFO, RGO, F_float, N_float, F_glider, N_glider):
     """
     FO_F = RFO.T @ F_float           # Eq. (37), O_F R = (F_O R)^T, Eq. (5)
     FO_G = RGO.T @ F_glider
-    if not P.z_in_translation:
-        FO_F = RFO.T @ ca.vertcat(F_float[0], F_float[1], 0)
-        FO_G = RGO.T @ ca.vertcat(F_glider[0], F_glider[1], 0)
-        # rows 3-4 keep the Z terms (Eq. 39): recompute the moments from the full vectors
-        FO_Fm = RFO.T @ F_float
-        FO_Gm = RGO.T @ F_glider
-    else:
-        FO_Fm, FO_Gm = FO_F, FO_G
+    fx = FO_F[0] + FO_G[0]
+    fy = FO_F[1] + FO_G[1]
+    if not P.z_in_translation:       # extracted Eq. (39): no Z in rows 1-2 (rows 3-4 keep them)
+        fx = fx - RFO[2, 0] * F_float[2] - RGO[2, 0] * F_glider[2]
+        fy = fy - RFO[2, 1] * F_float[2] - RGO[2, 1] * F_glider[2]
     dF, dG = P.d_F, P.d_G
     # r^F = [0,0,-d_F], r^G = [0,0,d_G]:  r^F x F = [d_F F_y, -d_F F_x, 0], r^G x F = [-d_G F_y, d_G F_x, 0]
-    roll = dF * FO_Fm[1] - dG * FO_Gm[1]
-    pitch = -dF * FO_Fm[0] + dG * FO_Gm[0]
-    return ca.vertcat(FO_F[0] + FO_G[0], FO_F[1] + FO_G[1], roll, pitch, N_float, N_glider)
+    roll = dF * FO_F[1] - dG * FO_G[1]
+    pitch = -dF * FO_F[0] + dG * FO_G[0]
+    return ca.vertcat(fx, fy, roll, pitch, N_float, N_glider)
 
 
 def restoring(P: ModelParams, RFO, RGO):

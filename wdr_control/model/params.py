@@ -7,12 +7,12 @@ All values are SI and radians.  Derived quantities of the paper's particle model
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from ..tomlcheck import ConfigError, TableReader, read_toml
+from ..tomlcheck import TableReader, read_toml
 
 
 @dataclass(frozen=True)

@@ -59,6 +59,24 @@ def make_env(P: ModelParams, waves=None, current=None) -> np.ndarray:
     return env
 
 
+def rk4(f, x, h, u0, u_mid, u1):
+    """One classical Runge-Kutta step of x' = f(x, u) over h, with the input u (any value
+    the caller's f understands: a rudder angle, a time) given at the start, midpoint and end."""
+    k1 = f(x, u0)
+    k2 = f(x + h / 2 * k1, u_mid)
+    k3 = f(x + h / 2 * k2, u_mid)
+    k4 = f(x + h * k3, u1)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def rudder_after_step(P: ModelParams, delta, cmd, dt: float):
+    """The rudder actuator over one step dt (rad): the command is clipped to +-rudder_max and
+    the angle moves toward it by at most rudder_rate_max * dt (model-file limits)."""
+    target = ca.fmin(ca.fmax(cmd, -P.rudder_max), P.rudder_max)
+    step = P.rudder_rate_max * dt
+    return delta + ca.fmin(ca.fmax(target - delta, -step), step)
+
+
 @dataclass
 class WDRModel:
     """Symbolic WDR model for one vehicle and variant; build with :func:`build_model`."""
@@ -87,13 +105,8 @@ class WDRModel:
                            ["x", "delta", "t", "env"], ["y"])
 
     def rk4_expr(self, x, delta, t, env, dt):
-        """One classical Runge-Kutta step of the model (any CasADi type)."""
-        f = self.f
-        k1 = f(x, delta, t, env)
-        k2 = f(x + dt / 2 * k1, delta, t + dt / 2, env)
-        k3 = f(x + dt / 2 * k2, delta, t + dt / 2, env)
-        k4 = f(x + dt * k3, delta, t + dt, env)
-        return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        """One classical Runge-Kutta step of the model with the rudder held (any CasADi type)."""
+        return rk4(lambda x_, tt: self.f(x_, delta, tt, env), x, dt, t, t + dt / 2, t + dt)
 
     def plant_step(self, dt: float) -> ca.Function:
         """Plant step with the rudder actuator: xa = [x; delta; t] -> next, for a rudder
@@ -103,9 +116,7 @@ class WDRModel:
         cmd = ca.SX.sym("cmd")
         env = ca.SX.sym("env", len(ENV_NAMES))
         x, d, t = xa[:self.nx], xa[self.nx], xa[self.nx + 1]
-        target = ca.fmin(ca.fmax(cmd, -P.rudder_max), P.rudder_max)
-        step = P.rudder_rate_max * dt
-        d_new = d + ca.fmin(ca.fmax(target - d, -step), step)
+        d_new = rudder_after_step(P, d, cmd, dt)
         x_new = self.rk4_expr(x, d_new, t, env, dt)
         return ca.Function("wdr_plant_step", [xa, cmd, env], [ca.vertcat(x_new, d_new, t + dt)],
                            ["xa", "cmd", "env"], ["xa_next"])
