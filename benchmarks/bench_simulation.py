@@ -6,6 +6,7 @@ repeats of the closed loop alone and including recording.  Target: >= 5,000 x re
 
     python benchmarks/bench_simulation.py [--repeats 7]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -14,8 +15,8 @@ import platform
 import statistics
 import time
 
-from wdr_control.compiled import LAST_BUILD_S
-from wdr_control.config import default_study_path, load_study
+from wdr_control.numerics.compile_cache import LAST_BUILD_S
+from wdr_control.settings import default_study_path, load_study
 from wdr_control.simulation import simulate
 
 
@@ -35,14 +36,23 @@ def main() -> None:
         total.append(time.perf_counter() - t0)
         loop.append(r.wall_s)
     dur = study.duration_s
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, python {platform.python_version()}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"python {platform.python_version()}"
+    )
     print(f"scenario: {study.name}, {dur:g} s, dt {study.dt_s:g} s, controller {spec.name}")
-    print(f"first run (incl. build if not cached): {first:.2f} s; fresh builds this process: "
-          f"{ {k: round(v, 2) for k, v in LAST_BUILD_S.items()} or 'none (cache warm)'}")
-    print(f"closed loop only : median {statistics.median(loop) * 1e3:.1f} ms -> "
-          f"{dur / statistics.median(loop):,.0f} x real time (best {dur / min(loop):,.0f} x)")
-    print(f"incl. recording  : median {statistics.median(total) * 1e3:.1f} ms -> "
-          f"{dur / statistics.median(total):,.0f} x real time (best {dur / min(total):,.0f} x)")
+    print(
+        f"first run (incl. build if not cached): {first:.2f} s; fresh builds this process: "
+        f"{ {k: round(v, 2) for k, v in LAST_BUILD_S.items()} or 'none (cache warm)' }"
+    )
+    print(
+        f"closed loop only : median {statistics.median(loop) * 1e3:.1f} ms -> "
+        f"{dur / statistics.median(loop):,.0f} x real time (best {dur / min(loop):,.0f} x)"
+    )
+    print(
+        f"incl. recording  : median {statistics.median(total) * 1e3:.1f} ms -> "
+        f"{dur / statistics.median(total):,.0f} x real time (best {dur / min(total):,.0f} x)"
+    )
     rtf = dur / statistics.median(total)
     print(f"target >= 5,000 x real time: {'met' if rtf >= 5000 else 'NOT met'}")
 

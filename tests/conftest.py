@@ -1,16 +1,42 @@
-import sys
-from pathlib import Path
+"""Shared fixtures.  The suite runs from any folder: files come from the package
+(``wdr_control.settings.shipped_file``), and compiled code goes to a temporary compile cache
+for the session (warm within the run).  ``WDR_CONTROL_TEST_CACHE=DIR`` keeps one between
+runs (a developer's shortcut; CI starts cold)."""
+
+import os
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from wdr_control.settings import load_model_file, load_study, shipped_file
 
 
-@pytest.fixture(scope="session")
-def root():
-    return ROOT
+@pytest.fixture(scope="session", autouse=True)
+def compile_cache(tmp_path_factory):
+    """Point the compile cache at a session folder (never the user's real cache)."""
+    keep = os.environ.get("WDR_CONTROL_TEST_CACHE")
+    path = keep or str(tmp_path_factory.mktemp("compile-cache"))
+    old = os.environ.get("WDR_CONTROL_CACHE")
+    os.environ["WDR_CONTROL_CACHE"] = path
+    yield path
+    if old is None:
+        os.environ.pop("WDR_CONTROL_CACHE", None)
+    else:
+        os.environ["WDR_CONTROL_CACHE"] = old
 
 
-def write_study(path: Path, body: str) -> Path:
-    path.write_text(body)
-    return path
+def study_file(name: str):
+    """Path of a shipped study."""
+    return shipped_file("studies", name)
+
+
+def controller_file(name: str):
+    """Path of a shipped controller file."""
+    return shipped_file("controllers", name)
+
+
+def shipped_study(name: str):
+    return load_study(study_file(name))
+
+
+def shipped_model(name: str = "ocean_rambler"):
+    return load_model_file(shipped_file("models", name))

@@ -1,5 +1,6 @@
 """Trim, linearisation (vs finite differences and vs the nonlinear model), float lag,
 margins of a textbook loop, CLI JSON keys."""
+
 import json
 import math
 from types import SimpleNamespace as NS
@@ -9,11 +10,16 @@ import control
 import numpy as np
 import pytest
 
-from wdr_control.analysis import TrimError, float_lag, jacobians, linearize, loop_margins, pid_loop, trim
-from wdr_control.analysis._cache import model_functions
-from wdr_control.model import IX, load_model_file, make_env
+from wdr_control.linear import PIDGains, TrimError, float_lag, jacobians, linearize, loop_margins, pid_loop, trim
+from wdr_control.linear.functions import model_functions
+from wdr_control.model import IX, make_env
+from wdr_control.settings import read_toml
 
-P = load_model_file("models/ocean_rambler.toml")
+from .conftest import controller_file, shipped_model, study_file
+
+P = shipped_model()
+_PID = read_toml(controller_file("pid_paper"))
+PAPER = PIDGains(_PID["kp"], _PID["ki"], _PID["kd"], _PID["period_s"])
 WAVES = NS(height_m=0.2, length_m=8.0, direction_rad=0.0)
 ENV0 = make_env(P, WAVES, None)
 ENVC = make_env(P, WAVES, NS(speed_mps=0.1, direction_rad=0.0, acts_on="float"))
@@ -23,8 +29,8 @@ def test_trim_is_steady_and_calibrated():
     T = trim(P, ENV0)
     xd = np.asarray(model_functions(P).model.f(T.x, T.delta, 0, ENV0)).ravel()
     assert np.max(np.abs(xd[2:])) < 1e-8
-    assert 0.25 < T.speed_mps < 0.35                   # calibration 0.30 m/s
-    assert 3.0 < math.degrees(T.pitch_rad) < 4.6       # calibration 3.8 deg
+    assert 0.25 < T.speed_mps < 0.35  # calibration 0.30 m/s
+    assert 3.0 < math.degrees(T.pitch_rad) < 4.6  # calibration 3.8 deg
     Tc = trim(P, ENVC, math.radians(30))
     xd = np.asarray(model_functions(P).model.f(Tc.x, Tc.delta, 0, ENVC)).ravel()
     assert np.max(np.abs(xd[2:])) < 1e-8 and abs(Tc.heading_difference_rad) > 0.01
@@ -93,20 +99,21 @@ def test_sine_response_matches_bode(w):
     for name, G in (("psi_G", lag.G_glider), ("psi_F", lag.G_float)):
         y = X[IX[name], keep] - T.x[IX[name]]
         c, *_ = np.linalg.lstsq(basis, y, rcond=None)
-        meas = complex(c[0], c[1]) / amp            # a sin + b cos = Im[(a + i b) e^{iwt}]
+        meas = complex(c[0], c[1]) / amp  # a sin + b cos = Im[(a + i b) e^{iwt}]
         pred = complex(np.asarray(control.frequency_response(G, [w]).complex).ravel()[0])
         assert abs(20 * math.log10(abs(meas) / abs(pred))) < 1.0, name
         dphi = math.degrees(math.remainder(np.angle(meas) - np.angle(pred), 2 * math.pi))
         assert abs(dphi) < 10.0, name
 
 
-def test_float_lag_near_time_domain_lag(root):
+def test_float_lag_near_time_domain_lag():
     from wdr_control.validation import steering
-    measured = steering(root / "studies" / "paper_steering.toml")[0]["float_lag_s"]
+
+    measured = steering(study_file("paper_steering"))[0]["float_lag_s"]
     lag = float_lag(linearize(trim(P, ENV0)))
     assert abs(lag.delay0_s - measured) <= 0.35 * measured
     assert lag.phase_deg_at(0.05) < 0
-    assert abs(lag.delay_at(0.01) - lag.delay0_s) < 0.2    # flat at low frequency
+    assert abs(lag.delay_at(0.01) - lag.delay0_s) < 0.2  # flat at low frequency
 
 
 def test_margins_of_textbook_loop():
@@ -131,13 +138,14 @@ def test_margins_of_textbook_loop():
 
 def test_float_loop_less_phase_margin_than_glider():
     lin = linearize(trim(P, ENVC, math.radians(30)))
-    mf, mg = loop_margins(pid_loop(lin, "float")), loop_margins(pid_loop(lin, "glider"))
+    mf, mg = loop_margins(pid_loop(lin, "float", PAPER)), loop_margins(pid_loop(lin, "glider", PAPER))
     assert mf.pm_deg < mg.pm_deg
     assert mg.stable
 
 
 def test_cli_json_keys(capsys):
     from wdr_control.cli import main
+
     rc = main(["bode", "--json", "--no-plots"])
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
@@ -151,10 +159,9 @@ def test_cli_json_keys(capsys):
     assert rc == 2
 
 
-def test_analysis_is_fast():
-    import time
-    from wdr_control.analysis.report import analyse
-    analyse(P, ENVC, 0.5)
-    t0 = time.perf_counter()
-    analyse(P, ENVC, 0.5)
-    assert time.perf_counter() - t0 < 1.0
+def test_analysis_reuses_built_functions():
+    """The trim and Jacobian functions are built once per vehicle (memo), not per call."""
+    assert model_functions(P) is model_functions(P)
+    from wdr_control.model import build_model
+
+    assert model_functions(P).model is build_model(P, "averaged")

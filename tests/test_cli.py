@@ -1,4 +1,5 @@
 """CLI contracts: run outputs (files, JSON keys, CSV columns) and bad-input handling."""
+
 import json
 import subprocess
 import sys
@@ -51,19 +52,24 @@ def test_run_writes_results_and_json(tmp_path, capsys):
     assert m["study"] == "t"
     pid = m["controllers"]["pid-paper"]
     assert pid["target"] == "float"
-    assert set(pid["float"]) == {"iae_deg_s", "settling_time_s", "overshoot_deg", "steady_error_deg",
-                                 "oscillation_pp_deg"}
+    assert set(pid["float"]) == {
+        "iae_deg_s",
+        "settling_time_s",
+        "overshoot_deg",
+        "steady_error_deg",
+        "oscillation_pp_deg",
+    }
     assert set(pid["rudder"]) == {"max_abs_deg", "max_rate_deg_s", "travel_deg"}
     assert pid["solver"] is None and pid["wall_s"] > 0
     ol = m["controllers"]["rudder-steps"]
     assert ol["target"] is None and ol["float"] is None
     assert ol["rudder"]["max_abs_deg"] == pytest.approx(20.0)
-    assert pid["rudder"]["max_rate_deg_s"] <= 10.0 + 1e-6   # actuator rate limit
+    assert pid["rudder"]["max_rate_deg_s"] <= 10.0 + 1e-6  # actuator rate limit
     assert (out / "metrics.json").is_file() and (out / "headings.png").is_file()
     header = (out / "pid-paper.csv").read_text().splitlines()[0].split(",")
-    assert header[:len(COLUMNS)] == list(COLUMNS)
+    assert header[: len(COLUMNS)] == list(COLUMNS)
     rows = (out / "pid-paper.csv").read_text().splitlines()[1:]
-    assert len(rows) == 601                                   # every 0.1 s over 60 s
+    assert len(rows) == 601  # every 0.1 s over 60 s
     assert float(rows[1].split(",")[0]) == pytest.approx(0.1)
 
 
@@ -75,12 +81,15 @@ def test_default_results_dir_is_results_study_name(tmp_path, monkeypatch):
 
 BAD = [
     ("unknown key", ("dt_s = 0.05", "dt_s = 0.05\ncolour = 3"), "colour"),
-    ("wrong type", ("duration_s = 60.0", "duration_s = \"long\""), "duration_s"),
+    ("wrong type", ("duration_s = 60.0", 'duration_s = "long"'), "duration_s"),
     ("negative duration", ("duration_s = 60.0", "duration_s = -5.0"), "duration_s"),
     ("missing model", ('model = "ocean_rambler"', 'model = "no_such_boat"'), "model"),
     ("missing controller file", ('config = "pid_paper"', 'config = "no_such_pid"'), "config"),
-    ("schedule not increasing", ("heading_deg = 30.0", "schedule = [[0.0, 30.0], [300.0, -30.0], [200.0, 10.0]]"),
-     "schedule"),
+    (
+        "schedule not increasing",
+        ("heading_deg = 30.0", "schedule = [[0.0, 30.0], [300.0, -30.0], [200.0, 10.0]]"),
+        "schedule",
+    ),
     ("bad current acts_on", ('acts_on = "float"', 'acts_on = "glider"'), "acts_on"),
     ("negative gain", ('config = "pid_paper"', 'config = "pid_paper"\nkp = -1.0'), "kp"),
 ]
@@ -100,8 +109,11 @@ def test_bad_input_one_line_exit_2_no_results(tmp_path, capsys, label, rep, key)
 
 def test_bad_input_subprocess_has_no_traceback(tmp_path):
     p = study(tmp_path, replace=("duration_s = 60.0", "duration_s = -1"))
-    r = subprocess.run([sys.executable, "-m", "wdr_control.cli", "run", str(p), "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "wdr_control.cli", "run", str(p), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and "duration_s" in r.stderr
     assert not (tmp_path / "o").exists()

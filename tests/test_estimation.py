@@ -1,4 +1,5 @@
 """EKF on the prediction model: recovers an unknown current from compass, gyro and GPS."""
+
 import math
 from types import SimpleNamespace
 
@@ -8,14 +9,14 @@ import pytest
 from wdr_control.controllers.base import Measurement
 from wdr_control.estimation import CurrentEKF, OracleEstimator, PredictionModel
 from wdr_control.estimation.prediction import reduce_state
-from wdr_control.model import load_model_file, make_env
+from wdr_control.model import make_env
 
-from .conftest import ROOT
+from .conftest import shipped_model
 
 
 @pytest.fixture(scope="module")
 def pred():
-    P = load_model_file(ROOT / "models" / "ocean_rambler.toml")
+    P = shipped_model()
     env = make_env(P, SimpleNamespace(height_m=0.2, length_m=8.0, direction_rad=0.0), None)
     return PredictionModel(P, env)
 
@@ -23,18 +24,25 @@ def pred():
 def _truth_run(pred, current, cmd, seconds, Ts=1.0, noise=None, seed=0):
     """Integrate the prediction model itself (averaged plant) and measure it."""
     import casadi as ca
-    x = ca.SX.sym("x", 10); d = ca.SX.sym("d"); u = ca.SX.sym("u"); c = ca.SX.sym("c", 2)
+
+    x = ca.SX.sym("x", 10)
+    d = ca.SX.sym("d")
+    u = ca.SX.sym("u")
+    c = ca.SX.sym("c", 2)
     xn, dn = pred.step_actuator(x, d, u, c, 0.0, Ts, 4)
     step = ca.Function("s", [x, d, u, c], [xn, dn])
     rng = np.random.default_rng(seed)
-    xr = np.zeros(10); xr[4] = 0.3; xr[1] = 0.066
+    xr = np.zeros(10)
+    xr[4] = 0.3
+    xr[1] = 0.066
     dl = 0.0
     out = []
     for k in range(int(seconds / Ts)):
         y = np.array(pred.h(xr, dl, current)).ravel()
         if noise is not None:
             y = y + rng.normal(0, noise)
-        full = np.zeros(12); full[2:] = xr
+        full = np.zeros(12)
+        full[2:] = xr
         out.append((Measurement(k * Ts, *y[:4], y[4], y[5], dl, full, np.zeros(8)), xr.copy()))
         xn_, dn_ = step(xr, dl, cmd, current)
         xr, dl = np.array(xn_).ravel(), float(dn_)
@@ -54,8 +62,9 @@ def test_ekf_recovers_current(pred, current):
 
 
 def test_ekf_with_noisy_sensors(pred):
-    sensors = SimpleNamespace(heading_std_rad=math.radians(0.5), yaw_rate_std_rads=math.radians(0.2),
-                              gps_velocity_std_mps=0.02)
+    sensors = SimpleNamespace(
+        heading_std_rad=math.radians(0.5), yaw_rate_std_rads=math.radians(0.2), gps_velocity_std_mps=0.02
+    )
     ekf = CurrentEKF(pred, 1.0, sensors)
     noise = np.array([math.radians(0.5)] * 2 + [math.radians(0.2)] * 2 + [0.02] * 2)
     run = _truth_run(pred, np.array([0.0, 0.1]), 0.0, 400.0, noise=noise)
@@ -67,7 +76,8 @@ def test_ekf_with_noisy_sensors(pred):
 
 
 def test_oracle_returns_truth():
-    env = np.zeros(8); env[4], env[5] = 0.1, math.radians(90)
+    env = np.zeros(8)
+    env[4], env[5] = 0.1, math.radians(90)
     x = np.arange(12.0)
     m = Measurement(0.0, 0, 0, 0, 0, 0, 0, 0, x, env)
     o = OracleEstimator()

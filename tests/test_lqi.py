@@ -1,24 +1,25 @@
 """The LQI baseline: settings checking, margins, closed loop in the paper scenario."""
-import math
 
 import numpy as np
 import pytest
 
-from wdr_control.config import ControllerSpec, load_study
+from wdr_control.errors import ConfigError
 from wdr_control.metrics import heading_metrics
+from wdr_control.settings import ControllerSpec, load_study, read_toml
 from wdr_control.simulation import make_controller, simulate
-from wdr_control.tomlcheck import ConfigError, read_toml
+
+from .conftest import controller_file, study_file
 
 
 def _spec(**over):
-    s = read_toml("controllers/lqi.toml")
+    s = read_toml(controller_file("lqi"))
     s.pop("type")
     s.update(over)
-    return ControllerSpec("lqi", "lqi", s, "controllers/lqi.toml")
+    return ControllerSpec("lqi", "lqi", s, str(controller_file("lqi")))
 
 
 def test_lqi_rejects_bad_settings():
-    st = load_study("studies/default.toml")
+    st = load_study(study_file("default"))
     with pytest.raises(ConfigError, match="r_rudder"):
         make_controller(_spec(r_rudder=-1.0), st)
     with pytest.raises(ConfigError, match="unknown key"):
@@ -26,7 +27,7 @@ def test_lqi_rejects_bad_settings():
 
 
 def test_lqi_margins_and_closed_loop_paper_scenario():
-    st = load_study("studies/default.toml")
+    st = load_study(study_file("default"))
     ctl = make_controller(_spec(), st)
     m = ctl.margins()
     assert m.stable and m.pm_deg > 30

@@ -1,4 +1,5 @@
-"""Physics properties of the WDR model (issue 2 acceptance) and structural checks."""
+"""Physics properties of the WDR model and structural checks."""
+
 import math
 from types import SimpleNamespace as NS
 
@@ -6,21 +7,24 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wdr_control.model import IX, OUTPUT_NAMES, build_model, load_model_file, make_env
+from wdr_control.model import IX, OUTPUT_NAMES, build_model, make_env
+from wdr_control.plant.compiled_plant import plant_step
+
+from .conftest import shipped_model
 
 Y = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
 
 @pytest.fixture(scope="module")
-def P(root):
-    return load_model_file(root / "models" / "ocean_rambler.toml")
+def P():
+    return shipped_model()
 
 
 def run(P, variant, x0, rudder_deg, T, H=0.2, lam=8.0, current=None, dt=0.05):
     M = build_model(P, variant)
     env = make_env(P, NS(height_m=H, length_m=lam, direction_rad=0.0), current)
     n = int(round(T / dt))
-    F = M.plant_step(dt).mapaccum("acc", n)
+    F = plant_step(P, variant, dt).mapaccum("acc", n)
     xa = np.concatenate([x0, [math.radians(rudder_deg), 0.0]])
     tr = np.asarray(F(xa, math.radians(rudder_deg), env))
     y = np.asarray(M.output_fn.map(n)(tr[:12], tr[12], tr[13], env))
@@ -45,7 +49,7 @@ def test_umbilical_pendulum_is_restoring(P):
     x0[IX["theta"]] = math.radians(10)
     tr, y = run(P, "averaged", x0, 0.0, 30.0, H=0.0)
     th = np.degrees(tr[IX["theta"]])
-    assert np.max(np.abs(th[-100:])) < 10.0     # swings back, does not run away
+    assert np.max(np.abs(th[-100:])) < 10.0  # swings back, does not run away
     assert np.all(np.isfinite(tr))
 
 
@@ -56,14 +60,14 @@ def test_forward_thrust_gives_positive_pitch_and_speed(P):
 
 
 def test_heading_offset_decays_with_zero_rudder(P):
-    """The float weathervanes towards the glider heading (MODEL-READING 6.3 item 16)."""
+    """The float weathervanes towards the glider heading (docs/model.md R6.3-16)."""
     x0 = np.zeros(12)
     x0[IX["u"]] = 0.3
     x0[IX["psi_G"]] = math.radians(20)
     tr, y = run(P, "resolved", x0, 0.0, 200.0)
     d = np.degrees(tr[IX["psi_G"]] - tr[IX["psi_F"]])
     assert abs(d[-1]) < 0.5
-    assert np.max(np.abs(d[len(d) // 2:])) < 2.0
+    assert np.max(np.abs(d[len(d) // 2 :])) < 2.0
 
 
 def test_zero_rudder_no_current_goes_straight(P):
@@ -79,7 +83,7 @@ def test_plus_minus_rudder_give_mirrored_tracks(P):
     assert np.max(np.abs(tr_p[IX["xi"]] - tr_m[IX["xi"]])) < 1e-6
     assert np.max(np.abs(tr_p[IX["eta"]] + tr_m[IX["eta"]])) < 1e-6
     assert np.max(np.abs(tr_p[IX["psi_F"]] + tr_m[IX["psi_F"]])) < 1e-9
-    assert tr_p[IX["psi_G"], -1] > 0          # positive rudder turns to starboard
+    assert tr_p[IX["psi_G"], -1] > 0  # positive rudder turns to starboard
 
 
 def test_no_blow_up_over_1000_s_in_half_metre_waves(P):
@@ -113,11 +117,14 @@ def test_current_on_float_only_offsets_float_heading(P):
     cur = NS(speed_mps=0.1, direction_rad=math.radians(90), acts_on="float")
     tr, _ = run(P, "averaged", np.zeros(12), 0.0, 300.0, current=cur)
     d = np.degrees(tr[IX["psi_G"], -1] - tr[IX["psi_F"], -1])
-    assert abs(d) > 1.0                      # a beam current on the float yaws it off the glider heading
+    assert abs(d) > 1.0  # a beam current on the float yaws it off the glider heading
 
 
 def test_options_change_the_model(P):
-    x = np.zeros(12); x[IX["u"]] = 0.3; x[IX["q"]] = 0.05; x[IX["theta"]] = 0.1
+    x = np.zeros(12)
+    x[IX["u"]] = 0.3
+    x[IX["q"]] = 0.05
+    x[IX["theta"]] = 0.1
     env = make_env(P, NS(height_m=0.2, length_m=8.0, direction_rad=0.0), None)
     f0 = np.asarray(build_model(P, "resolved").f(x, 0.0, 0.3, env)).ravel()
     f1 = np.asarray(build_model(P.with_options(coriolis_block="consistent"), "resolved").f(x, 0.0, 0.3, env)).ravel()

@@ -1,19 +1,20 @@
-"""Closed-loop acceptance of the NMPC (issue 4) on the wave-resolved plant.
+"""Closed-loop acceptance of the NMPC on the wave-resolved plant.
 
 Each 600 s simulation runs once per module (fixtures) and serves several assertions.
 Speed is measured in benchmarks/bench_nmpc.py, not here.
 """
+
 import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from wdr_control.config import Sensors, load_study
 from wdr_control.metrics import heading_metrics
+from wdr_control.settings import Sensors, load_study
 from wdr_control.simulation import simulate
 
-from .conftest import ROOT
+from .conftest import study_file
 
 
 def _spec(study, name):
@@ -22,18 +23,17 @@ def _spec(study, name):
 
 def _metrics(res, change_times=None):
     c = res.columns
-    return heading_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"],
-                           change_times or res.change_times or (0.0,))
+    return heading_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"], change_times or res.change_times or (0.0,))
 
 
 @pytest.fixture(scope="module")
 def default_study():
-    return load_study(ROOT / "studies" / "default.toml")
+    return load_study(study_file("default"))
 
 
 @pytest.fixture(scope="module")
 def step_study():
-    return load_study(ROOT / "studies" / "step_schedule.toml")
+    return load_study(study_file("step_schedule"))
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +134,7 @@ def _check_every_step(res, study, steady_max_deg):
     spec = _spec(study, "nmpc")
     horizon = spec.settings["horizon_steps"] * spec.settings["period_s"]
     ends = [t - horizon for t, _ in sched[1:]] + [study.duration_s + 1.0]
-    for (t0, h), t1 in zip(sched, ends):
+    for (t0, _h), t1 in zip(sched, ends):
         seg = (c["t_s"] >= t0) & (c["t_s"] < t1)
         m = heading_metrics(c["t_s"][seg], c["psi_float_deg"][seg], c["setpoint_deg"][seg], (t0,))
         assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, (t0, m)

@@ -1,37 +1,49 @@
 """NMPC settings validation, import path, and the failed-solve fallback."""
+
 import numpy as np
 import pytest
 
-from wdr_control.config import ControllerSpec, load_study
 from wdr_control.controllers.base import Measurement
+from wdr_control.errors import ConfigError
+from wdr_control.settings import ControllerSpec, load_study, read_toml
 from wdr_control.simulation import initial_state, make_controller, study_envs
-from wdr_control.tomlcheck import ConfigError, read_toml
 
-from .conftest import ROOT
+from .conftest import controller_file, study_file
 
 
 @pytest.fixture(scope="module")
 def study():
-    return load_study(ROOT / "studies" / "default.toml")
+    return load_study(study_file("default"))
 
 
 def _nmpc(study, **over):
-    settings = read_toml(ROOT / "controllers" / "nmpc.toml")
+    settings = read_toml(controller_file("nmpc"))
     settings.pop("type")
     settings.update(over)
-    spec = ControllerSpec("nmpc", "nmpc", settings, str(ROOT / "controllers" / "nmpc.toml"))
+    spec = ControllerSpec("nmpc", "nmpc", settings, str(controller_file("nmpc")))
     return make_controller(spec, study)
 
 
 def test_import_from_package():
     from wdr_control.controllers import NMPC, PID  # noqa: F401
     from wdr_control.controllers.nmpc import NMPC as N2
+
     assert NMPC is N2
 
 
-@pytest.mark.parametrize("key,value", [("horizon_steps", -5), ("horizon_steps", 0), ("solver", "acados"),
-                                       ("weight_heading", -1.0), ("weight_rudder_rate", -0.1),
-                                       ("estimator", "kalman"), ("period_s", -1.0), ("no_such_key", 1)])
+@pytest.mark.parametrize(
+    "key,value",
+    [
+        ("horizon_steps", -5),
+        ("horizon_steps", 0),
+        ("solver", "acados"),
+        ("weight_heading", -1.0),
+        ("weight_rudder_rate", -0.1),
+        ("estimator", "kalman"),
+        ("period_s", -1.0),
+        ("no_such_key", 1),
+    ],
+)
 def test_bad_settings_name_file_and_key(study, key, value):
     with pytest.raises(ConfigError) as exc:
         _nmpc(study, **{key: value})
@@ -41,6 +53,7 @@ def test_bad_settings_name_file_and_key(study, key, value):
 
 def test_cli_bad_nmpc_setting_exit_2(tmp_path, capsys):
     from wdr_control.cli import main
+
     (tmp_path / "controllers").mkdir()
     (tmp_path / "controllers" / "bad.toml").write_text('type = "nmpc"\nhorizon_steps = -3\n')
     p = tmp_path / "s.toml"
@@ -59,14 +72,15 @@ def test_failed_solve_falls_back_to_shifted_plan(study):
     meas = Measurement(0.0, 0, 0, 0, 0, 0.3, 0, 0, x0, env)
     ctl.reset()
     ctl.step(meas, study.setpoint)
-    plan = ctl._w[ctl._id].copy()
+    plan = ctl.ms.rudder_plan(ctl._w).copy()
 
     def broken(**kw):
         raise RuntimeError("simulated QP crash")
-    ctl._qp = broken
+
+    ctl.qp_solver.qp = broken
     meas2 = Measurement(1.0, 0, 0, 0, 0, 0.3, 0, plan[0], x0, env)
     cmd = ctl.step(meas2, study.setpoint)
-    assert cmd == pytest.approx(plan[1])           # the shifted previous plan
+    assert cmd == pytest.approx(plan[1])  # the shifted previous plan
     assert ctl.stats()["failures"] == 1
     msgs = ctl.messages()
     assert len(msgs) == 1 and "fell back" in msgs[0] and "simulated QP crash" in msgs[0]

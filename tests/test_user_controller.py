@@ -1,14 +1,14 @@
 """A user's own controller class plugs into a study file through the documented interface."""
-import math
 
-from wdr_control.config import load_study
 from wdr_control.controllers import Controller, wrap_pi
 from wdr_control.metrics import result_metrics
+from wdr_control.settings import load_study
 from wdr_control.simulation import simulate
 
 
 class GliderP(Controller):
     """Proportional control of the glider heading (test fixture)."""
+
     target = "glider"
     period_s = 1.0
 

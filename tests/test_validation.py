@@ -1,4 +1,5 @@
-"""The paper's Section 4 numbers, as measured by `wdr-control validate` (issue 2 acceptance)."""
+"""The paper's Section 4 numbers, as measured by `wdr-control validate`."""
+
 import json
 
 import pytest
@@ -8,7 +9,9 @@ from wdr_control.cli import main
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    import io, contextlib
+    import contextlib
+    import io
+
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         rc = main(["validate", "--json", "--no-plots", "--out", str(tmp_path_factory.mktemp("v"))])
@@ -17,10 +20,19 @@ def report(tmp_path_factory):
 
 def test_validate_exit_status_and_keys(report):
     rc, r = report
-    assert set(r["longitudinal"]) >= {"mean_speed_float_mps", "mean_speed_glider_mps", "speed_float_period_s",
-                                      "pitch_mean_deg", "pitch_amplitude_deg"}
-    assert set(r["steering"]) >= {"yaw_rate_float_deg_s", "yaw_rate_glider_deg_s", "float_lag_s",
-                                  "heading_difference_deg"}
+    assert set(r["longitudinal"]) >= {
+        "mean_speed_float_mps",
+        "mean_speed_glider_mps",
+        "speed_float_period_s",
+        "pitch_mean_deg",
+        "pitch_amplitude_deg",
+    }
+    assert set(r["steering"]) >= {
+        "yaw_rate_float_deg_s",
+        "yaw_rate_glider_deg_s",
+        "float_lag_s",
+        "heading_difference_deg",
+    }
     assert set(r["pid"]) == {"float_target", "glider_target"}
     assert rc == (0 if r["ok"] else 1)
 
@@ -45,6 +57,6 @@ def test_steering(report):
 
 def test_paper_pid_float_fails_glider_converges(report):
     x = report[1]["pid_checks"]
-    assert x["float"]["float_max_abs_err_last200_deg"] > 2.0          # Fig. 11
-    assert x["glider"]["glider_max_abs_err_last200_deg"] <= 1.0       # Fig. 12
+    assert x["float"]["float_max_abs_err_last200_deg"] > 2.0  # Fig. 11
+    assert x["glider"]["glider_max_abs_err_last200_deg"] <= 1.0  # Fig. 12
     assert x["glider"]["float_mean_offset_last200_deg"] >= 1.0

@@ -1,4 +1,4 @@
-"""Closed-loop heading metrics (issue contract), computed from recorded time series (degrees).
+"""Closed-loop heading metrics (the metrics.json contract), computed from recorded time series (degrees).
 
 - iae_deg_s: integral of |error| over the run (deg s)
 - settling_time_s: time after the last set-point change from which |error| <= band (2 deg)
@@ -8,6 +8,7 @@
 - steady_error_deg: mean error (set point - heading) over the last 100 s
 - oscillation_pp_deg: max - min error over the last 100 s
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,8 +21,9 @@ def wrap_deg(a):
     return (np.asarray(a) + 180.0) % 360.0 - 180.0
 
 
-def heading_metrics(t, psi_deg, setpoint_deg, change_times=(0.0,), band_deg: float = SETTLE_BAND_DEG,
-                    tail_s: float = TAIL_S) -> dict:
+def heading_metrics(
+    t, psi_deg, setpoint_deg, change_times=(0.0,), band_deg: float = SETTLE_BAND_DEG, tail_s: float = TAIL_S
+) -> dict:
     t = np.asarray(t, float)
     err = wrap_deg(np.asarray(setpoint_deg) - np.asarray(psi_deg))
     dt = np.diff(t, prepend=t[0])
@@ -81,8 +83,9 @@ def result_metrics(res) -> dict:
     return out
 
 
-def float_lag_s(t, r_float, r_glider, change_time: float, before_s: float = 10.0, after_s: float = 40.0,
-                max_shift_s: float = 20.0) -> float:
+def float_lag_s(
+    t, r_float, r_glider, change_time: float, before_s: float = 10.0, after_s: float = 40.0, max_shift_s: float = 20.0
+) -> float:
     """Time (s) by which the float yaw rate lags the glider's after a rudder change: the shift
     s that maximises the Pearson correlation of r_G(t) and r_F(t + s) over
     [change - before_s, change + after_s]."""
@@ -90,10 +93,10 @@ def float_lag_s(t, r_float, r_glider, change_time: float, before_s: float = 10.0
     dt = float(np.median(np.diff(t)))
     win = (t >= change_time - before_s) & (t < change_time + after_s)
     i0, n = int(np.argmax(win)), int(win.sum())
-    a = np.asarray(r_glider, float)[i0:i0 + n]
+    a = np.asarray(r_glider, float)[i0 : i0 + n]
     best_c, best_s = -np.inf, 0.0
     for s in range(0, int(round(max_shift_s / dt)) + 1):
-        b = np.asarray(r_float, float)[i0 + s:i0 + s + n]
+        b = np.asarray(r_float, float)[i0 + s : i0 + s + n]
         if len(b) < n:
             break
         c = np.corrcoef(a, b)[0, 1]

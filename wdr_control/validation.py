@@ -1,24 +1,22 @@
-"""Paper-vs-model validation (Li et al. 2019, Sec. 4): runs studies/paper_*.toml, prints
-``quantity | paper | model | tolerance | ok``, writes figures like the paper's Figs. 4-12.
+"""Paper-vs-model validation (Li et al. 2019, Sec. 4): runs the shipped studies/paper_*.toml
+and compares each quantity with the paper (``quantity | paper | model | tolerance | ok``).
 
 Tolerances are the project's acceptance bands (docs/model.md explains the pitch band: the
 paper's 6 deg mean exceeds the static bound tan(theta) = D_float / W <= T / W = 4.2 deg).
 """
+
 from __future__ import annotations
 
-import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .config import load_study
 from .metrics import float_lag_s, result_metrics, wrap_deg
-from .model.wdr import GRAVITY
-from .simulation import simulate
-from .tomlcheck import project_root
+from .model import GRAVITY
+from .settings import load_study, shipped_file
+from .simulation import SimResult, simulate
 
 TRANSIENT_S = 150.0
 
@@ -37,8 +35,9 @@ class Check:
 
 
 def _band(name, paper, value, lo, hi, tol_text) -> Check:
-    return Check(name, paper, None if value is None else float(value), tol_text,
-                 bool(value is not None and lo <= value <= hi))
+    return Check(
+        name, paper, None if value is None else float(value), tol_text, bool(value is not None and lo <= value <= hi)
+    )
 
 
 def dominant_period(t, x) -> float:
@@ -90,10 +89,10 @@ def steering_of(st):
     changes = [tt for (tt, d), (_, d0) in zip(sched[1:], sched[:-1]) if d != d0]
     ends = [tt for tt, _ in sched[1:]][1:] + [st.duration_s]
     rf, rg, dpsi = [], [], []
-    for (t0, d), t1 in zip(sched[1:], ends):
+    for (_t0, d), t1 in zip(sched[1:], ends):
         if abs(d) < 1e-9:
             continue
-        win = (t >= t1 - 40.0) & (t < t1)          # last 40 s of each steady rudder segment
+        win = (t >= t1 - 40.0) & (t < t1)  # last 40 s of each steady rudder segment
         s = np.sign(d)
         rf.append(s * np.mean(c["r_float_deg_s"][win]))
         rg.append(s * np.mean(c["r_glider_deg_s"][win]))
@@ -121,58 +120,95 @@ def pid(study_path: Path):
         last200 = c["t_s"] >= c["t_s"][-1] - 200.0
         ef = wrap_deg(c["setpoint_deg"] - c["psi_float_deg"])[last200]
         eg = wrap_deg(c["setpoint_deg"] - c["psi_glider_deg"])[last200]
-        extra[target] = {"float_max_abs_err_last200_deg": float(np.max(np.abs(ef))),
-                         "glider_max_abs_err_last200_deg": float(np.max(np.abs(eg))),
-                         "float_mean_offset_last200_deg": float(np.mean(np.abs(ef)))}
+        extra[target] = {
+            "float_max_abs_err_last200_deg": float(np.max(np.abs(ef))),
+            "glider_max_abs_err_last200_deg": float(np.max(np.abs(eg))),
+            "float_mean_offset_last200_deg": float(np.mean(np.abs(ef))),
+        }
     return out, extra, results, st
 
 
-def run_validation(out: Path, as_json: bool = False, plots: bool = True) -> int:
-    studies = project_root() / "studies"
-    log = (lambda *a: print(*a, file=sys.stderr)) if as_json else print
-    log("validating against Li et al. (2019), Sec. 4 ...")
-    lon, lon_res, lon_st = longitudinal(studies / "paper_longitudinal.toml")
-    ste, ste_res, ste_st = steering(studies / "paper_steering.toml")
-    pid_m, pid_x, pid_res, pid_st = pid(studies / "paper_pid.toml")
+@dataclass
+class Validation:
+    """The outcome of :func:`run_validation`: the checks, the raw figures and the runs."""
 
+    checks: list[Check]
+    report: dict  #: JSON-ready: figures per case, checks, ok
+    runs: dict  #: name -> (SimResult or list of them) for the figures
+    ok: bool
+
+
+def run_validation(log=print) -> Validation:
+    """Run the paper's Sec. 4 cases (the shipped ``studies/paper_*.toml``) and compare."""
+    log("validating against Li et al. (2019), Sec. 4 ...")
+    lon, lon_res, lon_st = longitudinal(shipped_file("studies", "paper_longitudinal"))
+    ste, ste_res, ste_st = steering(shipped_file("studies", "paper_steering"))
+    pid_m, pid_x, pid_res, pid_st = pid(shipped_file("studies", "paper_pid"))
     T_e = lon["encounter_period_s"]
     checks = [
         _band("longitudinal.mean_speed_float_mps", "0.3", lon["mean_speed_float_mps"], 0.27, 0.33, "0.30 +- 0.03"),
         _band("longitudinal.mean_speed_glider_mps", "0.3", lon["mean_speed_glider_mps"], 0.27, 0.33, "0.30 +- 0.03"),
-        _band("longitudinal.|float - glider| mean speed", "equal",
-              abs(lon["mean_speed_float_mps"] - lon["mean_speed_glider_mps"]), 0.0, 0.01, "<= 0.01"),
-        _band("longitudinal.speed_float_period_s", f"wave period (encounter {T_e:.2f} s)",
-              lon["speed_float_period_s"], 0.85 * T_e, 1.15 * T_e, "encounter +- 15 %"),
+        _band(
+            "longitudinal.|float - glider| mean speed",
+            "equal",
+            abs(lon["mean_speed_float_mps"] - lon["mean_speed_glider_mps"]),
+            0.0,
+            0.01,
+            "<= 0.01",
+        ),
+        _band(
+            "longitudinal.speed_float_period_s",
+            f"wave period (encounter {T_e:.2f} s)",
+            lon["speed_float_period_s"],
+            0.85 * T_e,
+            1.15 * T_e,
+            "encounter +- 15 %",
+        ),
         _band("longitudinal.pitch_mean_deg", "6", lon["pitch_mean_deg"], 3.5, 7.5, "3.5 - 7.5 (static bound 4.2)"),
         _band("longitudinal.pitch_amplitude_deg", "1", lon["pitch_amplitude_deg"], 0.5, 2.0, "0.5 - 2"),
         _band("steering.yaw_rate_float_deg_s", "3", ste["yaw_rate_float_deg_s"], 2.4, 3.6, "3.0 +- 0.6"),
         _band("steering.yaw_rate_glider_deg_s", "3", ste["yaw_rate_glider_deg_s"], 2.4, 3.6, "3.0 +- 0.6"),
         _band("steering.float_lag_s", "5", ste["float_lag_s"], 3.5, 6.5, "5 +- 1.5"),
         _band("steering.heading_difference_deg", "15", ste["heading_difference_deg"], 12.0, 18.0, "15 +- 3"),
-        _band("pid.float_target: float max |error| last 200 s", "not settled (Fig. 11)",
-              pid_x["float"]["float_max_abs_err_last200_deg"], 2.0 + 1e-9, math.inf, "> 2 deg"),
-        _band("pid.glider_target: glider max |error| last 200 s", "converges (Fig. 12)",
-              pid_x["glider"]["glider_max_abs_err_last200_deg"], 0.0, 1.0, "<= 1 deg"),
-        _band("pid.glider_target: float mean |offset| last 200 s", "steady offset (Fig. 12)",
-              pid_x["glider"]["float_mean_offset_last200_deg"], 1.0, math.inf, ">= 1 deg"),
+        _band(
+            "pid.float_target: float max |error| last 200 s",
+            "not settled (Fig. 11)",
+            pid_x["float"]["float_max_abs_err_last200_deg"],
+            2.0 + 1e-9,
+            math.inf,
+            "> 2 deg",
+        ),
+        _band(
+            "pid.glider_target: glider max |error| last 200 s",
+            "converges (Fig. 12)",
+            pid_x["glider"]["glider_max_abs_err_last200_deg"],
+            0.0,
+            1.0,
+            "<= 1 deg",
+        ),
+        _band(
+            "pid.glider_target: float mean |offset| last 200 s",
+            "steady offset (Fig. 12)",
+            pid_x["glider"]["float_mean_offset_last200_deg"],
+            1.0,
+            math.inf,
+            ">= 1 deg",
+        ),
     ]
-    report = {"longitudinal": lon, "steering": ste, "pid": pid_m, "pid_checks": pid_x,
-              "checks": [dict(quantity=c.quantity, paper=c.paper, model=c.model, tolerance=c.tolerance, ok=c.ok)
-                         for c in checks],
-              "ok": bool(all(c.ok for c in checks))}
-    if plots:
-        from .validation_plots import plot_validation
-        files = plot_validation(out, lon_res, lon_st, ste_res, pid_res)
-        log(f"figures written to {out}/ ({', '.join(f.name for f in files)})")
-    if as_json:
-        from .report import clean_nan
-        print(json.dumps(clean_nan(report), indent=2))
-    else:
-        rows = [("quantity", "paper", "model", "tolerance", "ok")] + [c.row() for c in checks]
-        w = [max(len(r[i]) for r in rows) for i in range(5)]
-        for i, r in enumerate(rows):
-            print(" | ".join(x.ljust(wi) for x, wi in zip(r, w)))
-            if i == 0:
-                print("-+-".join("-" * wi for wi in w))
-        print(f"\n{'all quantities within tolerance' if report['ok'] else 'SOME QUANTITIES OUT OF TOLERANCE'}")
-    return 0 if report["ok"] else 1
+    report = {
+        "longitudinal": lon,
+        "steering": ste,
+        "pid": pid_m,
+        "pid_checks": pid_x,
+        "checks": [
+            dict(quantity=c.quantity, paper=c.paper, model=c.model, tolerance=c.tolerance, ok=c.ok) for c in checks
+        ],
+        "ok": bool(all(c.ok for c in checks)),
+    }
+    runs: dict[str, SimResult | list[SimResult] | object] = {
+        "longitudinal": lon_res,
+        "longitudinal_study": lon_st,
+        "steering": ste_res,
+        "pid": pid_res,
+    }
+    return Validation(checks, report, runs, report["ok"])

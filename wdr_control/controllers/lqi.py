@@ -1,25 +1,29 @@
-"""LQI heading controller: the model-based linear baseline (issue 3, item 5).
+"""LQI heading controller: the model-based linear baseline.
 
-Designed from the linearisation of the wave-averaged model (:mod:`wdr_control.analysis`)
+Designed from the linearisation of the wave-averaged model (:mod:`wdr_control.linear`)
 at the straight-running trim in the study's *nominal* environment (waves, no current: the
 controller does not know the current; its integral action on the float heading error
 removes the offset the current causes).  Discrete LQR on the ZOH-sampled lateral model
 augmented with the error integral, steady-state Kalman filter from psi_F, psi_G, r_F,
-r_G; see :mod:`wdr_control.analysis.lqi_design`.  Rudder command clipped to the model's
+r_G; see :mod:`wdr_control.controllers.lqi_design`.  Rudder command clipped to the model's
 limit; the integral is frozen while the command saturates (anti-windup); the estimator is
 fed the rudder the actuator will deliver (angle and rate limits).  SI units, radians.
 
 Settings (``controllers/lqi.toml``): period_s, q_heading, q_difference, q_rate,
 q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from ..tomlcheck import TableReader
+from ..linear.loops import loop_margins
+from ..linear.trim import trim
+from ..settings.toml_reader import TableReader
 from .base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
+from .lqi_design import LQIWeights, design_lqi
 
 
 class LQI(Controller):
@@ -27,9 +31,6 @@ class LQI(Controller):
 
     def __init__(self, name: str, settings: dict, context: ControlContext):
         super().__init__(name, settings, context)
-        from ..analysis.lqi_design import LQIWeights, design_lqi
-        from ..analysis.trim import trim
-
         r = TableReader(settings, context.source)
         self.period_s = r.number("period_s", 0.5, positive=True, max=10.0, unit="s")
         w = LQIWeights(
@@ -40,7 +41,8 @@ class LQI(Controller):
             r_rudder=r.number("r_rudder", 1.0, positive=True, unit="1/rad^2"),
             meas_heading_std_rad=math.radians(r.number("meas_heading_std_deg", 0.5, positive=True, unit="deg")),
             meas_rate_std_rads=math.radians(r.number("meas_rate_std_deg_s", 0.3, positive=True, unit="deg/s")),
-            process_std=math.radians(r.number("process_std_deg", 0.5, positive=True, unit="deg")))
+            process_std=math.radians(r.number("process_std_deg", 0.5, positive=True, unit="deg")),
+        )
         r.raw("description")
         r.finish()
         P = context.params
@@ -56,9 +58,12 @@ class LQI(Controller):
         self.z = 0.0
 
     def margins(self):
-        """Loop margins at the rudder of the design (:class:`LoopMargins`)."""
-        from ..analysis.loops import loop_margins
+        """Loop margins at the rudder of the design (:class:`~wdr_control.linear.LoopMargins`)."""
         return loop_margins(self.design.loop())
+
+    def linear_loop(self, plant):
+        """Discrete loop at the rudder on ``plant`` (ZOH-sampled) with this design."""
+        return self.design.loop(plant)
 
     def step(self, meas: Measurement, setpoint: Setpoint | None) -> float:
         d = self.design
@@ -74,7 +79,7 @@ class LQI(Controller):
         u = float(-(d.Kx @ dx)[0] - d.Kz * self.z) + d.trim.delta
         cmd = max(-self.limit, min(self.limit, u))
         err = meas.psi_float - ref
-        if cmd == u or (err > 0) == (u > 0):          # conditional integration
+        if cmd == u or (err > 0) == (u > 0):  # conditional integration
             self.z += self.period_s * err
         # rudder the actuator delivers over the next period (average of its rate-limited ramp)
         delta0 = meas.rudder

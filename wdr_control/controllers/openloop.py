@@ -1,14 +1,16 @@
 """Open-loop rudder schedule: piecewise-constant rudder steps ``rudder_deg = [[t_s, deg], ...]``."""
+
 from __future__ import annotations
 
 import math
 
-from ..tomlcheck import TableReader
+from ..settings.toml_reader import TableReader
 from .base import ControlContext, Controller, Measurement, Setpoint
 
 
 class OpenLoop(Controller):
     """Applies a rudder schedule (degrees in the file, rad inside); no feedback."""
+
     target = None
 
     def __init__(self, name: str, settings: dict, context: ControlContext):

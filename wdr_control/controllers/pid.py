@@ -1,6 +1,6 @@
 """The paper's PID heading controller (Sec. 4.3: kp = 3, ki = 0.0001, kd = 0.5).
 
-The paper does not state units or structure (MODEL-READING 6.1 item 9).  Chosen here:
+The paper does not state units or structure (docs/model.md, "Choices").  Chosen here:
 heading error e in degrees, wrapped to +-180 deg, rudder command in degrees,
 
     delta_deg = kp * e + ki * integral(e dt) - kd * r_deg_s
@@ -10,23 +10,31 @@ no derivative kick at set-point steps; ``derivative = "error"`` differentiates t
 instead), the integral frozen while the command saturates (anti-windup), sampled every
 ``period_s`` (default 0.5 s).  Since the law is linear, the same numbers hold in rad/rad.
 """
+
 from __future__ import annotations
 
 import math
 
-from ..tomlcheck import TableReader
+from ..linear.loops import PIDGains, pid_loop
+from ..settings.toml_reader import TableReader
 from .base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
 
 
 class PID(Controller):
-    """PID on the float or the glider heading; settings: kp, ki, kd, period_s, target, derivative."""
+    """PID on the float or the glider heading.
+
+    Settings (the paper's values are in ``controllers/pid_paper.toml``): ``kp`` (deg rudder
+    per deg error), ``ki`` (deg per deg s), ``kd`` (deg per deg/s), all required;
+    ``period_s`` (s, default 0.5), ``target`` ("float" | "glider", default: the study's),
+    ``derivative`` ("measurement" | "error").
+    """
 
     def __init__(self, name: str, settings: dict, context: ControlContext):
         super().__init__(name, settings, context)
         r = TableReader(settings, context.source)
-        self.kp = r.number("kp", 3.0, nonnegative=True, unit="deg rudder per deg error")
-        self.ki = r.number("ki", 0.0001, nonnegative=True, unit="deg rudder per deg s")
-        self.kd = r.number("kd", 0.5, nonnegative=True, unit="deg rudder per deg/s")
+        self.kp = r.number("kp", required=True, nonnegative=True, unit="deg rudder per deg error")
+        self.ki = r.number("ki", required=True, nonnegative=True, unit="deg rudder per deg s")
+        self.kd = r.number("kd", required=True, nonnegative=True, unit="deg rudder per deg/s")
         self.period_s = r.number("period_s", 0.5, positive=True, max=10.0, unit="s")
         default_target = context.setpoint.target if context.setpoint else "float"
         self.target = r.string("target", default_target, choices=("float", "glider"))
@@ -34,7 +42,13 @@ class PID(Controller):
         r.raw("description")
         r.finish()
         self.limit_deg = math.degrees(context.params.rudder_max)
+        #: the gains in SI for the linear analysis (the law is linear: same numbers in rad/rad)
+        self.gains = PIDGains(self.kp, self.ki, self.kd, self.period_s)
         self.reset()
+
+    def linear_loop(self, plant):
+        """Continuous loop at the rudder with a half-sample delay (:func:`pid_loop`)."""
+        return pid_loop(plant, self.target, self.gains)
 
     def reset(self) -> None:
         self.integral = 0.0
@@ -47,9 +61,13 @@ class PID(Controller):
         if self.derivative == "measurement":
             d = -math.degrees(rate)
         else:
-            d = 0.0 if self.prev_error is None else math.degrees(wrap_pi(math.radians(e - self.prev_error))) / self.period_s
+            d = (
+                0.0
+                if self.prev_error is None
+                else math.degrees(wrap_pi(math.radians(e - self.prev_error))) / self.period_s
+            )
         self.prev_error = e
         u = self.kp * e + self.ki * self.integral + self.kd * d
         if abs(u) < self.limit_deg or (u > 0) != (e > 0):
-            self.integral += e * self.period_s          # conditional integration (anti-windup)
+            self.integral += e * self.period_s  # conditional integration (anti-windup)
         return math.radians(max(-self.limit_deg, min(self.limit_deg, u)))

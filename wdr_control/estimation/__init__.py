@@ -8,8 +8,19 @@
   the current is unknown.  Measurements: float and glider compass and gyro, float GPS velocity.
 * :class:`OracleEstimator` -- true state and current, for comparison.
 """
-from .prediction import PredictionModel, REDUCED_NAMES, RIX, MEAS_NAMES
-from .ekf import CurrentEKF, OracleEstimator, Estimate, make_estimator
 
-__all__ = ["PredictionModel", "REDUCED_NAMES", "RIX", "MEAS_NAMES", "CurrentEKF", "OracleEstimator",
-           "Estimate", "make_estimator"]
+from .ekf import CurrentEKF, EKFSettings, Estimate, OracleEstimator, make_estimator
+from .prediction import MEAS_NAMES, REDUCED_NAMES, RIX, PredictionModel, reduce_state
+
+__all__ = [
+    "PredictionModel",
+    "REDUCED_NAMES",
+    "RIX",
+    "MEAS_NAMES",
+    "CurrentEKF",
+    "OracleEstimator",
+    "Estimate",
+    "EKFSettings",
+    "make_estimator",
+    "reduce_state",
+]

@@ -11,6 +11,7 @@ rate); the current and the rudder offset are random walks.  Measurement update w
 velocity).  Discrete covariance propagation ``P+ = F P F' + Q Ts`` with ``F`` the exact
 Jacobian of the discretised model (CasADi, compiled to C).
 """
+
 from __future__ import annotations
 
 import math
@@ -19,18 +20,19 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from wdr_control.compiled import compile_function
-
+from ..model import ENV_IX
+from ..numerics.compile_cache import compile_function
 from .prediction import RIX, PredictionModel, reduce_state
 
 NZ = 13
-IC = slice(10, 12)   # current (north, east) in z
-IB = 12              # rudder offset in z
+IC = slice(10, 12)  # current (north, east) in z
+IB = 12  # rudder offset in z
 
 
 @dataclass
 class Estimate:
     """What a model-based controller needs: reduced state, current (north, east) m/s, rudder offset rad."""
+
     xr: np.ndarray
     current_ne: np.ndarray
     rudder_bias: float
@@ -43,16 +45,17 @@ class EKFSettings:
     Process noise is per sqrt(second) (random-walk intensity); measurement floors are the
     smallest standard deviations used even for noise-free sensors (they also cover the
     wave-frequency motion that the averaged model does not predict)."""
-    q_attitude: float = 1e-3        # rad/sqrt(s), phi and theta
-    q_heading: float = 1e-3         # rad/sqrt(s)
-    q_velocity: float = 5e-3        # m/s/sqrt(s), u and v
-    q_rate: float = 2e-3            # rad/s/sqrt(s), p, q, r_F, r_G
-    q_current: float = 2e-3         # m/s/sqrt(s)
-    q_rudder_bias: float = 1e-3     # rad/sqrt(s)
-    heading_std_floor: float = math.radians(0.2)    # rad
-    yaw_rate_std_floor: float = math.radians(0.1)   # rad/s
-    gps_std_floor: float = 0.03                      # m/s
-    initial_current_std: float = 0.2                 # m/s
+
+    q_attitude: float = 1e-3  # rad/sqrt(s), phi and theta
+    q_heading: float = 1e-3  # rad/sqrt(s)
+    q_velocity: float = 5e-3  # m/s/sqrt(s), u and v
+    q_rate: float = 2e-3  # rad/s/sqrt(s), p, q, r_F, r_G
+    q_current: float = 2e-3  # m/s/sqrt(s)
+    q_rudder_bias: float = 1e-3  # rad/sqrt(s)
+    heading_std_floor: float = math.radians(0.2)  # rad
+    yaw_rate_std_floor: float = math.radians(0.1)  # rad/s
+    gps_std_floor: float = 0.03  # m/s
+    initial_current_std: float = 0.2  # m/s
     initial_rudder_bias_std: float = math.radians(3.0)
     estimate_rudder_bias: bool = True
 
@@ -64,8 +67,16 @@ class CurrentEKF:
     :meth:`step(meas, cmd_prev)` (``cmd_prev``: rudder command sent at the previous sample, rad).
     """
 
-    def __init__(self, pred: PredictionModel, period_s: float, sensors=None,
-                 settings: EKFSettings | None = None, substeps: int = 4, x0=None, compile: bool = True):
+    def __init__(
+        self,
+        pred: PredictionModel,
+        period_s: float,
+        sensors=None,
+        settings: EKFSettings | None = None,
+        substeps: int = 4,
+        x0=None,
+        compile: bool = True,
+    ):
         self.pred = pred
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
@@ -94,8 +105,11 @@ class CurrentEKF:
         hs = getattr(sensors, "heading_std_rad", 0.0) or 0.0
         rs = getattr(sensors, "yaw_rate_std_rads", 0.0) or 0.0
         gs = getattr(sensors, "gps_velocity_std_mps", 0.0) or 0.0
-        sd = [max(hs, self.s.heading_std_floor)] * 2 + [max(rs, self.s.yaw_rate_std_floor)] * 2 \
+        sd = (
+            [max(hs, self.s.heading_std_floor)] * 2
+            + [max(rs, self.s.yaw_rate_std_floor)] * 2
             + [max(gs, self.s.gps_std_floor)] * 2
+        )
         self.R = np.diag(np.square(sd))
         self.z = np.zeros(NZ)
         self.P = np.eye(NZ)
@@ -103,9 +117,23 @@ class CurrentEKF:
 
     def _q(self) -> np.ndarray:
         s = self.s
-        q = np.array([s.q_attitude, s.q_attitude, s.q_heading, s.q_heading, s.q_velocity, s.q_velocity,
-                      s.q_rate, s.q_rate, s.q_rate, s.q_rate, s.q_current, s.q_current,
-                      s.q_rudder_bias if s.estimate_rudder_bias else 0.0])
+        q = np.array(
+            [
+                s.q_attitude,
+                s.q_attitude,
+                s.q_heading,
+                s.q_heading,
+                s.q_velocity,
+                s.q_velocity,
+                s.q_rate,
+                s.q_rate,
+                s.q_rate,
+                s.q_rate,
+                s.q_current,
+                s.q_current,
+                s.q_rudder_bias if s.estimate_rudder_bias else 0.0,
+            ]
+        )
         return q
 
     def reset(self, meas) -> None:
@@ -118,23 +146,36 @@ class CurrentEKF:
         if self.x0 is None or abs(z[RIX["u"]]) < 1e-6:
             z[RIX["u"]] = math.hypot(meas.float_vn, meas.float_ve)
         self.z = z
-        p0 = np.array([0.02, 0.05, 0.01, 0.01, 0.05, 0.05, 0.01, 0.01, 0.01, 0.01,
-                       self.s.initial_current_std, self.s.initial_current_std,
-                       self.s.initial_rudder_bias_std if self.s.estimate_rudder_bias else 0.0])
-        self.P = np.diag(p0 ** 2)
+        p0 = np.array(
+            [
+                0.02,
+                0.05,
+                0.01,
+                0.01,
+                0.05,
+                0.05,
+                0.01,
+                0.01,
+                0.01,
+                0.01,
+                self.s.initial_current_std,
+                self.s.initial_current_std,
+                self.s.initial_rudder_bias_std if self.s.estimate_rudder_bias else 0.0,
+            ]
+        )
+        self.P = np.diag(p0**2)
         self._delta_prev = meas.rudder
         self._update(meas)
 
     def _update(self, meas) -> None:
-        y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider,
-                      meas.float_vn, meas.float_ve])
+        y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider, meas.float_vn, meas.float_ve])
         yh, H = self._meas(self.z, meas.rudder)
         yh, H = np.array(yh).ravel(), np.array(H)
         S = H @ self.P @ H.T + self.R
         K = np.linalg.solve(S, H @ self.P).T
         self.z = self.z + K @ (y - yh)
         I_KH = np.eye(NZ) - K @ H
-        self.P = I_KH @ self.P @ I_KH.T + K @ self.R @ K.T   # Joseph form
+        self.P = I_KH @ self.P @ I_KH.T + K @ self.R @ K.T  # Joseph form
         self.P = 0.5 * (self.P + self.P.T)
 
     def step(self, meas, cmd_prev: float) -> Estimate:
@@ -162,7 +203,8 @@ class OracleEstimator:
     @staticmethod
     def _from(meas) -> Estimate:
         env = np.asarray(meas.env, dtype=float)
-        c = env[4] * np.array([math.cos(env[5]), math.sin(env[5])])
+        speed, direction = env[ENV_IX["current_speed_mps"]], env[ENV_IX["current_dir_rad"]]
+        c = speed * np.array([math.cos(direction), math.sin(direction)])
         return Estimate(reduce_state(meas.x_true), c, 0.0)
 
     def step(self, meas, cmd_prev: float) -> Estimate:
@@ -173,8 +215,15 @@ class OracleEstimator:
         return self._est
 
 
-def make_estimator(kind: str, pred: PredictionModel, period_s: float, sensors=None,
-                   settings: EKFSettings | None = None, x0=None, compile: bool = True):
+def make_estimator(
+    kind: str,
+    pred: PredictionModel,
+    period_s: float,
+    sensors=None,
+    settings: EKFSettings | None = None,
+    x0=None,
+    compile: bool = True,
+):
     """``"ekf"`` -> :class:`CurrentEKF`, ``"oracle"`` -> :class:`OracleEstimator`."""
     if kind == "ekf":
         return CurrentEKF(pred, period_s, sensors, settings, x0=x0, compile=compile)

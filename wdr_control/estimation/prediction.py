@@ -10,20 +10,19 @@ The rudder seen by the model is ``delta + b`` with ``b`` an input (offset) distu
 The current (m/s, flowing toward) enters as ``c = [c_north, c_east]``; the model's
 environment vector is rebuilt from it (speed = |c|, direction = atan2(c_east, c_north)).
 """
+
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
 
-from wdr_control.model import IX, OUTPUT_NAMES, build_model
-from wdr_control.model.wdr import rk4, rudder_after_step
+from ..model import ENV_IX, ENV_NAMES, FULL_FROM_REDUCED, MEAS_NAMES, OUT_IX, REDUCED_NAMES, RIX, build_model
+from ..numerics.rk4 import rk4
+from ..plant.actuator import rudder_after_step
 
-REDUCED_NAMES = ("phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
-RIX = {n: i for i, n in enumerate(REDUCED_NAMES)}
-#: measured outputs, in this order (rad, rad, rad/s, rad/s, m/s, m/s)
-MEAS_NAMES = ("psi_F", "psi_G", "r_F", "r_G", "float_vn", "float_ve")
-_FULL_FROM_REDUCED = [IX[n] for n in REDUCED_NAMES]
-_Y_IDX = [OUTPUT_NAMES.index(n) for n in MEAS_NAMES]
+__all__ = ["PredictionModel", "reduce_state", "REDUCED_NAMES", "RIX", "MEAS_NAMES"]
+_FULL_FROM_REDUCED = list(FULL_FROM_REDUCED)
+_Y_IDX = [OUT_IX[n] for n in MEAS_NAMES]
 
 
 def reduce_state(x_full) -> np.ndarray:
@@ -61,9 +60,12 @@ class PredictionModel:
         x_full = ca.SX.zeros(12)
         for i, j in enumerate(_FULL_FROM_REDUCED):
             x_full[j] = xr[i]
-        e = self.env_nominal
-        env = ca.vertcat(e[0], e[1], e[2], e[3], ca.sqrt(cs[0] ** 2 + cs[1] ** 2),
-                         ca.atan2(cs[1], cs[0]), 1.0 if self.current_on_glider else 0.0, e[7])
+        runtime = {
+            "current_speed_mps": ca.sqrt(cs[0] ** 2 + cs[1] ** 2),
+            "current_dir_rad": ca.atan2(cs[1], cs[0]),
+            "current_on_glider": 1.0 if self.current_on_glider else 0.0,
+        }
+        env = ca.vertcat(*[runtime.get(n, self.env_nominal[ENV_IX[n]]) for n in ENV_NAMES])
         M = self.model
         xdot_full = M.f(x_full, d, 0.0, env)
         xdot = ca.vertcat(*[xdot_full[j] for j in _FULL_FROM_REDUCED])
@@ -78,8 +80,13 @@ class PredictionModel:
         """RK4 over ``dt`` s in ``substeps`` steps with the rudder ramping linearly from
         ``d0`` to ``d1`` (rad) -- the rate-limited actuator within one control period."""
         h = dt / substeps
-        f = lambda x_, d_: self.f(x_, d_, c)
-        ramp = lambda a: d0 + (d1 - d0) * a
+
+        def f(x_, d_):
+            return self.f(x_, d_, c)
+
+        def ramp(a):
+            return d0 + (d1 - d0) * a
+
         x = xr
         for i in range(substeps):
             x = rk4(f, x, h, ramp(i / substeps), ramp((i + 0.5) / substeps), ramp((i + 1) / substeps))
@@ -90,7 +97,10 @@ class PredictionModel:
         clipped command ``cmd`` at the model's maximum rate; the model sees ``rudder + bias``.
         Returns (xr_next, delta_next)."""
         h = dt / substeps
-        f = lambda x_, d_: self.f(x_, d_, c)
+
+        def f(x_, d_):
+            return self.f(x_, d_, c)
+
         x, dl = xr, delta
         for _ in range(substeps):
             d_new = rudder_after_step(self.params, dl, cmd, h)

@@ -1,8 +1,9 @@
 """Assembly of body-frame forces into the six DOFs, Eqs. (37)-(39), used for the
 hydrodynamic forces, the restoring forces (Eqs. 40-43) and the control forces (Eqs. 44-45).
 All vectors are physical forces (N) and moments (N m) acting on the WDR (right-hand side of
-Eq. 16, MODEL-READING 4.1).
+Eq. 16, docs/model.md R4.1).
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -18,11 +19,11 @@ def assemble(P: ModelParams, RFO, RGO, F_float, N_float, F_glider, N_glider):
     ``P.z_in_translation`` false, the vertical forces are dropped from rows 1-2 as in the
     extracted Eq. (39).
     """
-    FO_F = RFO.T @ F_float           # Eq. (37), O_F R = (F_O R)^T, Eq. (5)
+    FO_F = RFO.T @ F_float  # Eq. (37), O_F R = (F_O R)^T, Eq. (5)
     FO_G = RGO.T @ F_glider
     fx = FO_F[0] + FO_G[0]
     fy = FO_F[1] + FO_G[1]
-    if not P.z_in_translation:       # extracted Eq. (39): no Z in rows 1-2 (rows 3-4 keep them)
+    if not P.z_in_translation:  # extracted Eq. (39): no Z in rows 1-2 (rows 3-4 keep them)
         fx = fx - RFO[2, 0] * F_float[2] - RGO[2, 0] * F_glider[2]
         fy = fy - RFO[2, 1] * F_float[2] - RGO[2, 1] * F_glider[2]
     dF, dG = P.d_F, P.d_G

@@ -5,6 +5,7 @@ Forces are physical (N, N m), in each body's own level frame, about its hinge, c
 from velocities relative to the current (Eq. 16 text) and, for added mass (Sec. 4:
 0.1 x mass horizontally, 2.1 x mass vertically), from the hinge accelerations of Eq. (6).
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -25,7 +26,7 @@ def float_forces(P: ModelParams, vel_r, r_F, acc):
     Lateral resistance acts at a point l = lateral_center_aft behind the hinge, so the
     moment about the hinge is N = -l Y_c: a sideslip v > 0 (flow from starboard, glider
     heading clockwise of the float) turns the float towards the glider (weathervaning,
-    MODEL-READING 6.3 item 16).  Z^F = 0: the float heave is prescribed by the wave and the
+    docs/model.md R6.3-16).  Z^F = 0: the float heave is prescribed by the wave and the
     vertical float force is a constraint force the model does not resolve (docs/model.md).
     """
     h: BodyHydro = P.float_hydro
@@ -53,16 +54,16 @@ def glider_forces(P: ModelParams, vel_r, r_G, acc):
 
 
 def rudder_forces(P: ModelParams, delta, inflow):
-    """Eq. (45) with physical signs (MODEL-READING 6.3 item 19).
+    """Eq. (45) with physical signs (docs/model.md R6.3-19).
 
     delta (rad) > 0 turns the robot to starboard.  q = 0.5 rho S v^2 with v the inflow
     speed (relative glider surge speed).  Side force Y = -q C_L(delta) (to port at the
     stern), yaw moment N = -l_delta Y > 0, drag D = q C_D(delta) >= 0 opposing motion
     ('resists') or added as printed ('paper').  Returns (X_rudder, Y, N).
     """
-    qd = 0.5 * P.rho * P.S * inflow ** 2
+    qd = 0.5 * P.rho * P.S * inflow**2
     CL = P.CL_slope * delta
-    CD = P.CD0 + P.CD2 * delta ** 2
+    CD = P.CD0 + P.CD2 * delta**2
     X = -qd * CD if P.rudder_drag == "resists" else qd * CD
     Y = -qd * CL
     N = -P.rudder_arm * Y

@@ -5,6 +5,7 @@ Angles in rad, lengths in m, speeds in m/s.  Frames: float F and glider G are le
 yaw-only frames at the hinges; the system frame O sits at the WDR CG with z_0 along the
 umbilical towards the glider, oriented by zyx Euler angles (psi_G, theta, phi).
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -57,8 +58,8 @@ def hinge_velocities_O(u, v, w, p, q, d_F, d_G):
 
 def hinge_accelerations_O(du, dv, dw, dp, dq, p, q, r, d_F, d_G):
     """Eq. (6): a + alpha x r + omega x (omega x r) at the hinges (paper's form, no omega x v term)."""
-    aF = ca.vertcat(du - d_F * (dq + r * p), dv + d_F * (dp - r * q), dw + d_F * (p ** 2 + q ** 2))
-    aG = ca.vertcat(du + d_G * (dq + r * p), dv - d_G * (dp - r * q), dw - d_G * (p ** 2 + q ** 2))
+    aF = ca.vertcat(du - d_F * (dq + r * p), dv + d_F * (dp - r * q), dw + d_F * (p**2 + q**2))
+    aG = ca.vertcat(du + d_G * (dq + r * p), dv - d_G * (dp - r * q), dw - d_G * (p**2 + q**2))
     return aF, aG
 
 
@@ -73,8 +74,9 @@ def heave_acceleration(dw_F, du, dv, dp, dq, p, q, r, phi, theta, d_F):
     """Eq. (13): CG heave acceleration from the float heave acceleration (paper's form)."""
     kappa = ca.cos(theta) * ca.sin(phi)
     mu = ca.cos(theta) * ca.cos(phi)
-    return ((dw_F + ca.sin(theta) * (du - d_F * (dq + r * p)) - kappa * (dv + d_F * (dp - r * q))) / mu
-            - d_F * (p ** 2 + q ** 2))
+    return (dw_F + ca.sin(theta) * (du - d_F * (dq + r * p)) - kappa * (dv + d_F * (dp - r * q))) / mu - d_F * (
+        p**2 + q**2
+    )
 
 
 def attitude_rates(phi, theta, p, q, r):

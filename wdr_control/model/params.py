@@ -1,37 +1,39 @@
-"""Vehicle parameters read from ``models/<name>.toml`` (Table 1 plus the hydrodynamic closure).
+"""Vehicle parameters (Table 1 of the paper plus the hydrodynamic closure) as frozen data.
+
+The values come from a model file (``models/<name>.toml``) read by
+:func:`wdr_control.settings.load_model_file`; nothing here reads files.
 
 All values are SI and radians.  Derived quantities of the paper's particle model
-(MODEL-READING 6.1 item 5) are properties: ``d_F = m_G L / m``, ``d_G = m_F L / m``,
+(docs/model.md R6.1-5) are properties: ``d_F = m_G L / m``, ``d_G = m_F L / m``,
 ``I_x = I_y = m_F d_F^2 + m_G d_G^2`` (Eq. 48).
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
-
-from ..tomlcheck import TableReader, read_toml
 
 
 @dataclass(frozen=True)
 class BodyHydro:
     """Hydrodynamic coefficients of one body about its hinge (Ref. [26] stand-in)."""
-    surge_linear: float = 0.0        # N s/m
-    surge_quadratic: float = 0.0     # N s^2/m^2
-    sway_linear: float = 0.0         # N s/m
-    sway_quadratic: float = 0.0      # N s^2/m^2
-    heave_linear: float = 0.0        # N s/m
-    heave_quadratic: float = 0.0     # N s^2/m^2
+
+    surge_linear: float = 0.0  # N s/m
+    surge_quadratic: float = 0.0  # N s^2/m^2
+    sway_linear: float = 0.0  # N s/m
+    sway_quadratic: float = 0.0  # N s^2/m^2
+    heave_linear: float = 0.0  # N s/m
+    heave_quadratic: float = 0.0  # N s^2/m^2
     lateral_center_aft: float = 0.0  # m, centre of lateral resistance behind the hinge
-    yaw_linear: float = 0.0          # N m s/rad
-    yaw_quadratic: float = 0.0       # N m s^2/rad^2
+    yaw_linear: float = 0.0  # N m s/rad
+    yaw_quadratic: float = 0.0  # N m s^2/rad^2
 
 
 @dataclass(frozen=True)
 class ModelParams:
     """Everything the WDR model needs, in SI units and radians."""
+
     name: str
     path: str
     m_F: float
@@ -52,8 +54,8 @@ class ModelParams:
     CD0: float
     CD2: float
     rudder_arm: float
-    rudder_max: float        # rad
-    rudder_rate_max: float   # rad/s
+    rudder_max: float  # rad
+    rudder_rate_max: float  # rad/s
     thrust_H_ref: float
     thrust_lengths: tuple[float, ...]
     thrust_umbilicals: tuple[float, ...]
@@ -67,7 +69,7 @@ class ModelParams:
     z_in_translation: bool = True
     rudder_drag: str = "resists"
 
-    # -- derived (MODEL-READING 6.1 item 5, Eq. 48) --
+    # -- derived (docs/model.md R6.1-5, Eq. 48) --
     @property
     def m(self) -> float:
         return self.m_F + self.m_G
@@ -82,9 +84,9 @@ class ModelParams:
 
     @property
     def I_xy(self) -> float:
-        return self.m_F * self.d_F ** 2 + self.m_G * self.d_G ** 2
+        return self.m_F * self.d_F**2 + self.m_G * self.d_G**2
 
-    def with_options(self, **kw) -> "ModelParams":
+    def with_options(self, **kw) -> ModelParams:
         """A copy with some fields replaced (e.g. ``x_F=-0.25`` or ``coriolis_block='consistent'``)."""
         return replace(self, **kw)
 
@@ -92,8 +94,9 @@ class ModelParams:
         """Table 2 thrust (N) at the reference height, bilinear in wave length and umbilical length,
         clamped at the table's edges."""
         lam = np.clip(wave_length_m, self.thrust_lengths[0], self.thrust_lengths[-1])
-        ul = np.clip(self.L if umbilical_m is None else umbilical_m,
-                     self.thrust_umbilicals[0], self.thrust_umbilicals[-1])
+        ul = np.clip(
+            self.L if umbilical_m is None else umbilical_m, self.thrust_umbilicals[0], self.thrust_umbilicals[-1]
+        )
         tab = np.asarray(self.thrust_table)
         col = np.array([np.interp(ul, self.thrust_umbilicals, row) for row in tab])
         return float(np.interp(lam, self.thrust_lengths, col))
@@ -103,117 +106,3 @@ class ModelParams:
         if height_m <= 0:
             return 0.0
         return self.table_thrust(wave_length_m) * (height_m / self.thrust_H_ref) ** self.thrust_height_exponent
-
-
-def _body(r: TableReader | None) -> BodyHydro:
-    if r is None:
-        return BodyHydro()
-    nn = dict(nonnegative=True)
-    b = BodyHydro(
-        surge_linear=r.number("surge_linear_nspm", 0.0, **nn, unit="N s/m"),
-        surge_quadratic=r.number("surge_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
-        sway_linear=r.number("sway_linear_nspm", 0.0, **nn, unit="N s/m"),
-        sway_quadratic=r.number("sway_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
-        heave_linear=r.number("heave_linear_nspm", 0.0, **nn, unit="N s/m"),
-        heave_quadratic=r.number("heave_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
-        lateral_center_aft=r.number("lateral_center_aft_m", 0.0, unit="m"),
-        yaw_linear=r.number("yaw_linear_nmsprad", 0.0, **nn, unit="N m s/rad"),
-        yaw_quadratic=r.number("yaw_quadratic_nms2prad2", 0.0, **nn, unit="N m s^2/rad^2"),
-    )
-    r.finish()
-    return b
-
-
-def load_model_file(path: str | Path) -> ModelParams:
-    """Read and check a vehicle file; raises :class:`ConfigError` naming file and key."""
-    path = Path(path)
-    top = TableReader(read_toml(path), path)
-    name = top.string("name", path.stem)
-    v = top.table("vehicle", required=True)
-    pos = dict(positive=True)
-    m_F = v.number("mass_float_kg", required=True, **pos, unit="kg")
-    m_G = v.number("mass_glider_kg", required=True, **pos, unit="kg")
-    x_F = v.number("float_cg_x_m", 0.0, unit="m")
-    Iz_F = v.number("yaw_inertia_float_kgm2", required=True, **pos, unit="kg m^2")
-    Iz_G = v.number("yaw_inertia_glider_kgm2", required=True, **pos, unit="kg m^2")
-    W = v.number("weight_in_water_glider_n", required=True, **pos, unit="N")
-    L = v.number("umbilical_length_m", required=True, **pos, unit="m")
-    S = v.number("rudder_area_m2", required=True, **pos, unit="m^2")
-    rho = v.number("water_density_kgm3", 1025.0, **pos, unit="kg/m^3")
-    v.finish()
-
-    am = top.table("added_mass")
-    if am is not None:
-        a_h = am.number("horizontal_ratio", 0.1, nonnegative=True)
-        a_v = am.number("vertical_ratio", 2.1, nonnegative=True)
-        a_y = am.number("yaw_ratio", 0.0, nonnegative=True)
-        am.finish()
-    else:
-        a_h, a_v, a_y = 0.1, 2.1, 0.0
-
-    hy = top.table("hydro", required=True)
-    fl = _body(hy.table("float", required=True))
-    gl = _body(hy.table("glider", required=True))
-    hy.finish()
-
-    rd = top.table("rudder", required=True)
-    CL = rd.number("lift_slope_per_rad", required=True, **pos, unit="1/rad")
-    CD0 = rd.number("drag_zero", 0.0, nonnegative=True)
-    CD2 = rd.number("drag_quadratic_per_rad2", 0.0, nonnegative=True, unit="1/rad^2")
-    arm = rd.number("arm_m", required=True, **pos, unit="m")
-    dmax = rd.number("max_angle_deg", 30.0, positive=True, max=90.0, unit="deg")
-    rmax = rd.number("max_rate_deg_s", 10.0, positive=True, unit="deg/s")
-    rd.finish()
-
-    th = top.table("thrust", required=True)
-    H_ref = th.number("reference_height_m", 0.2, **pos, unit="m")
-    lens = th.raw("wave_lengths_m")
-    umbs = th.raw("umbilical_lengths_m")
-    tab = th.raw("table_n")
-
-    def _vec(val, key):
-        if (not isinstance(val, list) or not val
-                or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in val)):
-            raise th.error(key, "expected a non-empty array of numbers")
-        out = tuple(float(x) for x in val)
-        if any(b <= a for a, b in zip(out, out[1:])):
-            raise th.error(key, "values must be strictly increasing")
-        return out
-
-    lens = _vec(lens, "wave_lengths_m")
-    umbs = _vec(umbs, "umbilical_lengths_m")
-    if (not isinstance(tab, list) or len(tab) != len(lens)
-            or any(not isinstance(row, list) or len(row) != len(umbs) for row in tab)):
-        raise th.error("table_n", f"expected {len(lens)} rows (wave lengths) of {len(umbs)} values (umbilical lengths)")
-    table = tuple(_vec_plain(row, th) for row in tab)
-    n_exp = th.number("height_exponent", 2.0, nonnegative=True)
-    u_op = th.number("operating_speed_mps", 0.3, **pos, unit="m/s")
-    k_u = th.number("speed_sensitivity", 0.5, nonnegative=True)
-    pulse = th.string("pulse", "mean", choices=("mean", "heave_squared"))
-    th.finish()
-
-    op = top.table("options")
-    opts = {}
-    if op is not None:
-        opts = dict(
-            coriolis_block=op.string("coriolis_block", "paper", choices=("paper", "consistent")),
-            eq49_signs=op.string("eq49_signs", "derived", choices=("derived", "extracted")),
-            z_in_translation=op.boolean("z_in_translation", True),
-            rudder_drag=op.string("rudder_drag", "resists", choices=("resists", "paper")),
-        )
-        op.finish()
-    top.finish()
-    return ModelParams(
-        name=name, path=str(path), m_F=m_F, m_G=m_G, x_F=x_F, Iz_F=Iz_F, Iz_G=Iz_G, W=W, L=L, S=S,
-        rho=rho, added_horizontal=a_h, added_vertical=a_v, added_yaw=a_y, float_hydro=fl,
-        glider_hydro=gl, CL_slope=CL, CD0=CD0, CD2=CD2, rudder_arm=arm,
-        rudder_max=math.radians(dmax), rudder_rate_max=math.radians(rmax), thrust_H_ref=H_ref,
-        thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
-        thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse,
-        **opts)
-
-
-def _vec_plain(row, th: TableReader) -> tuple[float, ...]:
-    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or x < 0 for x in row):
-        raise th.error("table_n", "thrust values must be non-negative numbers (N)")
-    return tuple(float(x) for x in row)

@@ -3,6 +3,7 @@ forces M-bar (Eqs. 30, 32, 49), in the simplified form of Eqs. (46)-(48):
 x_G = y_G = z_G = 0, I_xy = 0, glider CG on the hinge, float CG at x^F_G = x_F on the
 float's centre line, I_x = I_y = m_F d_F^2 + m_G d_G^2.  Units: kg, kg m^2, N, N m.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -12,8 +13,18 @@ from .params import ModelParams
 
 def rotation_entries(RFO, RGO):
     """Named entries of Eqs. (2)-(3) (Table A1 symbols)."""
-    return dict(alpha=RFO[0, 0], beta=RFO[0, 1], varpi=RFO[0, 2], gamma=RFO[1, 0], chi=RFO[1, 1],
-                partial=RFO[1, 2], kappa=RFO[2, 1], mu=RFO[2, 2], l12=RGO[0, 1], l13=RGO[0, 2])
+    return dict(
+        alpha=RFO[0, 0],
+        beta=RFO[0, 1],
+        varpi=RFO[0, 2],
+        gamma=RFO[1, 0],
+        chi=RFO[1, 1],
+        partial=RFO[1, 2],
+        kappa=RFO[2, 1],
+        mu=RFO[2, 2],
+        l12=RGO[0, 1],
+        l13=RGO[0, 2],
+    )
 
 
 def mass_matrix(P: ModelParams, e) -> ca.SX:
@@ -22,18 +33,20 @@ def mass_matrix(P: ModelParams, e) -> ca.SX:
     I = P.I_xy
     g, c = e["gamma"], e["chi"]
     M = ca.SX.zeros(6, 6) if isinstance(g, ca.SX) else ca.MX.zeros(6, 6)
-    M[0, 0] = m                      # Eq. (19)
+    M[0, 0] = m  # Eq. (19)
     M[1, 1] = m
-    M[2, 2] = I                      # Eq. (48): I_x = I_y = m_F d_F^2 + m_G d_G^2
+    M[2, 2] = I  # Eq. (48): I_x = I_y = m_F d_F^2 + m_G d_G^2
     M[3, 3] = I
-    col5 = ca.vertcat(mF * xF * g,   # Eq. (23): m_F(-y^F_G alpha + x^F_G gamma)
-                      mF * xF * c,   # Eq. (23): m_F(-y^F_G beta + x^F_G chi)
-                      mF * dF * xF * c,    # Eq. (26)
-                      -mF * dF * xF * g)   # Eq. (26)
+    col5 = ca.vertcat(
+        mF * xF * g,  # Eq. (23): m_F(-y^F_G alpha + x^F_G gamma)
+        mF * xF * c,  # Eq. (23): m_F(-y^F_G beta + x^F_G chi)
+        mF * dF * xF * c,  # Eq. (26)
+        -mF * dF * xF * g,
+    )  # Eq. (26)
     M[0:4, 4] = col5
-    M[4, 0:4] = col5.T               # Eq. (29): row 5 mirrors column 5 (symmetric M_RB)
-    M[4, 4] = P.Iz_F                 # Eq. (29)
-    M[5, 5] = P.Iz_G                 # Eq. (31); glider columns vanish by (48)
+    M[4, 0:4] = col5.T  # Eq. (29): row 5 mirrors column 5 (symmetric M_RB)
+    M[4, 4] = P.Iz_F  # Eq. (29)
+    M[5, 5] = P.Iz_G  # Eq. (31); glider columns vanish by (48)
     return M
 
 
@@ -41,7 +54,7 @@ def coriolis_forces(P: ModelParams, e, nu, w, hv):
     """C_RB(nu) nu, Eqs. (33)-(36) with (46)-(48).
 
     ``hv`` holds the inertial hinge velocities u_F, v_F, u_G, v_G of Eq. (6).
-    ``P.coriolis_block == 'consistent'`` drops C32 and C41 (MODEL-READING 6.2 item 13).
+    ``P.coriolis_block == 'consistent'`` drops C32 and C41 (docs/model.md R6.2-13).
     """
     u, v, p, q, rF, rG = [nu[i] for i in range(6)]
     m, mF, mG, xF, dF, dG = P.m, P.m_F, P.m_G, P.x_F, P.d_F, P.d_G
@@ -78,9 +91,8 @@ def additional_forces(P: ModelParams, e, dw, p, q, r):
     """M-bar, Eq. (49) (from Eqs. 30 and 32 with (48)): only the float row is non-zero.
 
     ``P.eq49_signs == 'derived'`` uses the signs of Eq. (30) (-r terms); 'extracted' the
-    '+' printed in the extraction of Eq. (49) (MODEL-READING 6.3 item 17).
+    '+' printed in the extraction of Eq. (49) (docs/model.md R6.3-17).
     """
     s = -1.0 if P.eq49_signs == "derived" else 1.0
-    MF = P.m_F * P.x_F * (e["partial"] * (dw + P.d_F * (p ** 2 + q ** 2))
-                         + s * P.d_F * r * (e["gamma"] * p + e["chi"] * q))
+    MF = P.m_F * P.x_F * (e["partial"] * (dw + P.d_F * (p**2 + q**2)) + s * P.d_F * r * (e["gamma"] * p + e["chi"] * q))
     return ca.vertcat(0, 0, 0, 0, MF, 0)

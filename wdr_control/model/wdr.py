@@ -10,33 +10,30 @@ Environment vector (constant over a run): see :data:`ENV_NAMES` and :func:`make_
 Variants: ``"resolved"`` (float heave from a regular Airy wave, Sec. 4) and ``"averaged"``
 (no heave, mean thrust) for trim, linearisation and prediction.
 """
+
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from ..numerics.memo import memo
+from ..numerics.rk4 import rk4
 from . import kinematics as kin
 from .forces import assemble, control, restoring
 from .hydrodynamics import float_forces, glider_forces, rudder_forces, thrust
 from .params import ModelParams
 from .rigid_body import additional_forces, coriolis_forces, mass_matrix, rotation_entries
+from .signals import ENV_IX, ENV_NAMES, IX, STATE_NAMES
 
-STATE_NAMES = ("xi", "eta", "phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
-STATE_UNITS = ("m", "m", "rad", "rad", "rad", "rad", "m/s", "m/s", "rad/s", "rad/s", "rad/s", "rad/s")
-IX = {n: i for i, n in enumerate(STATE_NAMES)}
-ENV_NAMES = ("wave_amp_m", "wave_number_radpm", "wave_freq_rads", "wave_dir_rad",
-             "current_speed_mps", "current_dir_rad", "current_on_glider", "thrust_ref_n")
-OUTPUT_NAMES = ("psi_F", "psi_G", "r_F", "r_G", "u_F", "v_F", "u_G", "v_G", "theta", "phi",
-                "north", "east", "float_north", "float_east", "zeta_F", "thrust",
-                "float_vn", "float_ve", "w", "u_F_rel", "u_G_rel")
 GRAVITY = 9.81
 
 
-def make_env(P: ModelParams, waves=None, current=None) -> np.ndarray:
+def make_env(P: ModelParams, waves: Any = None, current: Any = None) -> np.ndarray:
     """Environment vector from the study's waves and current (SI, rad).
 
     ``waves``: object with height_m, length_m, direction_rad (direction travelled toward,
@@ -47,39 +44,22 @@ def make_env(P: ModelParams, waves=None, current=None) -> np.ndarray:
     env = np.zeros(len(ENV_NAMES))
     if waves is not None and waves.height_m > 0:
         k = 2 * math.pi / waves.length_m
-        env[0] = waves.height_m / 2
-        env[1] = k
-        env[2] = math.sqrt(GRAVITY * k)
-        env[3] = waves.direction_rad
-        env[7] = P.mean_thrust_reference(waves.height_m, waves.length_m)
+        env[ENV_IX["wave_amp_m"]] = waves.height_m / 2
+        env[ENV_IX["wave_number_radpm"]] = k
+        env[ENV_IX["wave_freq_rads"]] = math.sqrt(GRAVITY * k)
+        env[ENV_IX["wave_dir_rad"]] = waves.direction_rad
+        env[ENV_IX["thrust_ref_n"]] = P.mean_thrust_reference(waves.height_m, waves.length_m)
     if current is not None:
-        env[4] = current.speed_mps
-        env[5] = current.direction_rad
-        env[6] = 1.0 if current.acts_on == "both" else 0.0
+        env[ENV_IX["current_speed_mps"]] = current.speed_mps
+        env[ENV_IX["current_dir_rad"]] = current.direction_rad
+        env[ENV_IX["current_on_glider"]] = 1.0 if current.acts_on == "both" else 0.0
     return env
-
-
-def rk4(f, x, h, u0, u_mid, u1):
-    """One classical Runge-Kutta step of x' = f(x, u) over h, with the input u (any value
-    the caller's f understands: a rudder angle, a time) given at the start, midpoint and end."""
-    k1 = f(x, u0)
-    k2 = f(x + h / 2 * k1, u_mid)
-    k3 = f(x + h / 2 * k2, u_mid)
-    k4 = f(x + h * k3, u1)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
-def rudder_after_step(P: ModelParams, delta, cmd, dt: float):
-    """The rudder actuator over one step dt (rad): the command is clipped to +-rudder_max and
-    the angle moves toward it by at most rudder_rate_max * dt (model-file limits)."""
-    target = ca.fmin(ca.fmax(cmd, -P.rudder_max), P.rudder_max)
-    step = P.rudder_rate_max * dt
-    return delta + ca.fmin(ca.fmax(target - delta, -step), step)
 
 
 @dataclass
 class WDRModel:
     """Symbolic WDR model for one vehicle and variant; build with :func:`build_model`."""
+
     params: ModelParams
     variant: str
     x: ca.SX
@@ -95,66 +75,71 @@ class WDRModel:
     @cached_property
     def f(self) -> ca.Function:
         """xdot = f(x, delta, t, env)."""
-        return ca.Function("wdr_f", [self.x, self.delta, self.t, self.env], [self.xdot],
-                           ["x", "delta", "t", "env"], ["xdot"])
+        return ca.Function(
+            "wdr_f", [self.x, self.delta, self.t, self.env], [self.xdot], ["x", "delta", "t", "env"], ["xdot"]
+        )
 
     @cached_property
     def output_fn(self) -> ca.Function:
         """Named outputs (OUTPUT_NAMES) as a column, from (x, delta, t, env)."""
-        return ca.Function("wdr_y", [self.x, self.delta, self.t, self.env], [self.outputs],
-                           ["x", "delta", "t", "env"], ["y"])
+        return ca.Function(
+            "wdr_y", [self.x, self.delta, self.t, self.env], [self.outputs], ["x", "delta", "t", "env"], ["y"]
+        )
 
     def rk4_expr(self, x, delta, t, env, dt):
         """One classical Runge-Kutta step of the model with the rudder held (any CasADi type)."""
         return rk4(lambda x_, tt: self.f(x_, delta, tt, env), x, dt, t, t + dt / 2, t + dt)
 
-    def plant_step(self, dt: float) -> ca.Function:
-        """Plant step with the rudder actuator: xa = [x; delta; t] -> next, for a rudder
-        command ``cmd`` (rad) limited to +-max angle and +-max rate (model file)."""
-        P = self.params
-        xa = ca.SX.sym("xa", self.nx + 2)
-        cmd = ca.SX.sym("cmd")
-        env = ca.SX.sym("env", len(ENV_NAMES))
-        x, d, t = xa[:self.nx], xa[self.nx], xa[self.nx + 1]
-        d_new = rudder_after_step(P, d, cmd, dt)
-        x_new = self.rk4_expr(x, d_new, t, env, dt)
-        return ca.Function("wdr_plant_step", [xa, cmd, env], [ca.vertcat(x_new, d_new, t + dt)],
-                           ["xa", "cmd", "env"], ["xa_next"])
 
-
+@memo(maxsize=16)
 def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
-    """Build the symbolic model of Eqs. (1)-(49) with the closure of hydrodynamics.py."""
+    """Build (once per vehicle and variant) the symbolic model of Eqs. (1)-(49) with the
+    closure of :mod:`~wdr_control.model.hydrodynamics`.
+
+    Parameters
+    ----------
+    P : ModelParams
+        The vehicle (SI units, radians).
+    variant : str
+        ``"resolved"`` (float heave from a regular Airy wave, Sec. 4) or ``"averaged"``
+        (no heave, mean thrust: trim, linearisation, prediction).
+
+    Returns
+    -------
+    WDRModel
+        Symbolic state, input, time, environment, ``xdot`` and outputs.
+    """
     if variant not in ("resolved", "averaged"):
         raise ValueError(f"variant must be 'resolved' or 'averaged', got {variant!r}")
     x = ca.SX.sym("x", 12)
     delta = ca.SX.sym("delta")
     t = ca.SX.sym("t")
     env = ca.SX.sym("env", len(ENV_NAMES))
-    acc = ca.SX.sym("a", 6)                       # Eq. (1): a = [du, dv, dp, dq, drF, drG]
-    xi, eta, phi, theta, psi_F, psi_G, u, v, p, q, r_F, r_G = [x[i] for i in range(12)]
-    A, k, om, beta_w, Vc, beta_c, c_on_G, T_ref = [env[i] for i in range(len(ENV_NAMES))]
+    acc = ca.SX.sym("a", 6)  # Eq. (1): a = [du, dv, dp, dq, drF, drG]
+    xi, eta, phi, theta, psi_F, psi_G, u, v, p, q, r_F, r_G = (x[IX[n]] for n in STATE_NAMES)
+    A, k, om, beta_w, Vc, beta_c, c_on_G, T_ref = (env[ENV_IX[n]] for n in ENV_NAMES)
     dF, dG = P.d_F, P.d_G
 
-    RFO = kin.R_FO(phi, theta, psi_G - psi_F)     # Eq. (2)
-    RGO = kin.R_GO(phi, theta)                    # Eq. (3)
-    RNO = kin.R_NO(phi, theta, psi_G)             # Eq. (4)
+    RFO = kin.R_FO(phi, theta, psi_G - psi_F)  # Eq. (2)
+    RGO = kin.R_GO(phi, theta)  # Eq. (3)
+    RNO = kin.R_NO(phi, theta, psi_G)  # Eq. (4)
     e = rotation_entries(RFO, RGO)
-    r = kin.system_yaw_rate(phi, theta, q, r_G)   # Eq. (11)
+    r = kin.system_yaw_rate(phi, theta, q, r_G)  # Eq. (11)
 
     # Float heave from a regular Airy wave at the float hinge [assumption, docs/model.md]
-    pF_ned = ca.vertcat(xi, eta, 0) + RNO @ ca.vertcat(0, 0, -dF)           # Eq. (15)
-    vF_ned_h = RNO @ ca.vertcat(u - q * dF, v + p * dF, 0)                 # Eq. (6), w-part omitted
+    pF_ned = ca.vertcat(xi, eta, 0) + RNO @ ca.vertcat(0, 0, -dF)  # Eq. (15)
+    vF_ned_h = RNO @ ca.vertcat(u - q * dF, v + p * dF, 0)  # Eq. (6), w-part omitted
     if variant == "resolved":
         chi = k * (pF_ned[0] * ca.cos(beta_w) + pF_ned[1] * ca.sin(beta_w)) - om * t
         chi_dot = k * (vF_ned_h[0] * ca.cos(beta_w) + vF_ned_h[1] * ca.sin(beta_w)) - om
-        zeta_F = -A * ca.cos(chi)                  # NED down: elevation A cos(chi)
-        w_F = A * ca.sin(chi) * chi_dot            # d zeta_F / dt along the float's path
-        dw_F = A * ca.cos(chi) * chi_dot ** 2      # slowly varying encounter frequency
+        zeta_F = -A * ca.cos(chi)  # NED down: elevation A cos(chi)
+        w_F = A * ca.sin(chi) * chi_dot  # d zeta_F / dt along the float's path
+        dw_F = A * ca.cos(chi) * chi_dot**2  # slowly varying encounter frequency
     else:
         chi, zeta_F, w_F, dw_F = None, 0 * A, 0 * A, 0 * A
 
-    w = kin.heave_velocity(w_F, u, v, p, q, phi, theta, dF)                 # Eq. (12)
-    vF_O, vG_O = kin.hinge_velocities_O(u, v, w, p, q, dF, dG)             # Eq. (6)
+    w = kin.heave_velocity(w_F, u, v, p, q, phi, theta, dF)  # Eq. (12)
+    vF_O, vG_O = kin.hinge_velocities_O(u, v, w, p, q, dF, dG)  # Eq. (6)
     vF = RFO @ vF_O
     vG = RGO @ vG_O
     du, dv, dp, dq, drF, drG = [acc[i] for i in range(6)]
@@ -172,30 +157,50 @@ def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
     N_f = N_f - P.added_yaw * P.Iz_F * drF
     F_g, N_g = glider_forces(P, vGr, r_G, aG)
     N_g = N_g - P.added_yaw * P.Iz_G * drG
-    f_hyd = assemble(P, RFO, RGO, F_f, N_f, F_g, N_g)                      # Eqs. (37)-(39)
-    f_g = restoring(P, RFO, RGO)                                           # Eqs. (40)-(43)
-    X_r, Y_r, N_r = rudder_forces(P, delta, vGr[0])                        # Eq. (45)
+    f_hyd = assemble(P, RFO, RGO, F_f, N_f, F_g, N_g)  # Eqs. (37)-(39)
+    f_g = restoring(P, RFO, RGO)  # Eqs. (40)-(43)
+    X_r, Y_r, N_r = rudder_forces(P, delta, vGr[0])  # Eq. (45)
     T = thrust(P, T_ref, vGr[0], chi)
-    tau = control(P, RFO, RGO, T + X_r, Y_r, N_r)                          # Eq. (44)
+    tau = control(P, RFO, RGO, T + X_r, Y_r, N_r)  # Eq. (44)
 
     nu = ca.vertcat(u, v, p, q, r_F, r_G)
     hv = dict(u_F=vF[0], v_F=vF[1], u_G=vG[0], v_G=vG[1], theta=theta, phi=phi)
-    M = mass_matrix(P, e)                                                  # Eqs. (17)-(31), (46)-(48)
-    C = coriolis_forces(P, e, nu, w, hv)                                   # Eqs. (33)-(36)
-    Mbar = additional_forces(P, e, dw, p, q, r)                            # Eq. (49)
-    # Eq. (16) in the implementable form of MODEL-READING 4.1 (physical forces on the right)
+    M = mass_matrix(P, e)  # Eqs. (17)-(31), (46)-(48)
+    C = coriolis_forces(P, e, nu, w, hv)  # Eqs. (33)-(36)
+    Mbar = additional_forces(P, e, dw, p, q, r)  # Eq. (49)
+    # Eq. (16) in the implementable form of docs/model.md R4.1 (physical forces on the right)
     residual = M @ acc + C + Mbar - (f_hyd + f_g + tau)
-    M_eff = ca.jacobian(residual, acc)             # affine in a: exact elimination of the
-    b = ca.substitute(residual, acc, ca.DM.zeros(6))  # dw loop and of added mass (6.2 item 11)
+    M_eff = ca.jacobian(residual, acc)  # affine in a: exact elimination of the
+    b = ca.substitute(residual, acc, ca.DM.zeros(6))  # dw loop and of added mass (docs/model.md R6.2-11)
     M_eff = ca.substitute(M_eff, acc, ca.DM.zeros(6))
     accel = ca.solve(M_eff, -b)
 
-    dphi, dtheta = kin.attitude_rates(phi, theta, p, q, r)                 # Eq. (14)
-    dpos = kin.position_rates(phi, theta, psi_G, u, v, w)                  # Eq. (15)
+    dphi, dtheta = kin.attitude_rates(phi, theta, p, q, r)  # Eq. (14)
+    dpos = kin.position_rates(phi, theta, psi_G, u, v, w)  # Eq. (15)
     xdot = ca.vertcat(dpos[0], dpos[1], dphi, dtheta, r_F, r_G, accel)
 
     vF_ned = kin.rot_z(psi_F) @ vF
-    outputs = ca.vertcat(psi_F, psi_G, r_F, r_G, vF[0], vF[1], vG[0], vG[1], theta, phi,
-                         xi, eta, pF_ned[0], pF_ned[1], zeta_F, T, vF_ned[0], vF_ned[1], w,
-                         vFr[0], vGr[0])
+    outputs = ca.vertcat(
+        psi_F,
+        psi_G,
+        r_F,
+        r_G,
+        vF[0],
+        vF[1],
+        vG[0],
+        vG[1],
+        theta,
+        phi,
+        xi,
+        eta,
+        pF_ned[0],
+        pF_ned[1],
+        zeta_F,
+        T,
+        vF_ned[0],
+        vF_ned[1],
+        w,
+        vFr[0],
+        vGr[0],
+    )
     return WDRModel(P, variant, x, delta, t, env, xdot, outputs, M_eff)

@@ -1,0 +1,44 @@
+"""``wdr-control run [STUDY]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..output.tables import format_table
+from ..runner import run_study
+from ..settings import find_study, load_study
+from .common import add_command, logger, progress
+
+
+def add_parser(sub) -> None:
+    add_command(
+        sub,
+        "run",
+        cmd_run,
+        help="run a study's controllers in closed loop (default: the shipped 'default' study)",
+        description="Run every [[controllers]] entry of a study on the wave-resolved plant; "
+        "print a metrics table; write DIR/metrics.json, DIR/<controller>.csv "
+        "(rows every record_dt_s, default 0.1 s; angles in degrees) and PNG plots.",
+        outputs=(
+            "results folder (default: results/<study name>/)",
+            "print metrics.json alone on stdout (progress on stderr)",
+            "skip the PNG plots",
+        ),
+    )
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    study = load_study(find_study(args.study))
+    log = logger(args.json)
+    metrics, out, _ = run_study(study, args.out, not args.no_plots, log=log, progress=progress)
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        print()
+        print(format_table(metrics))
+        print(
+            f"\nresults written to {out}/ (metrics.json, one CSV per controller"
+            f"{', PNG plots' if not args.no_plots else ''})"
+        )
+    return 0

@@ -1,0 +1,51 @@
+"""``wdr-control validate``: the paper's Sec. 4, table and figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..output.folders import staged_dir
+from ..output.tables import format_rows
+from ..output.validation_plots import plot_validation
+from ..output.writers import clean_nan, write_json
+from ..runner import default_out
+from ..validation import run_validation
+from .common import add_command, logger
+
+
+def add_parser(sub) -> None:
+    add_command(
+        sub,
+        "validate",
+        cmd_validate,
+        help="reproduce the paper's Section 4 and compare (exit 1 if out of tolerance)",
+        description="Run the paper's cases (the shipped studies/paper_*.toml), print "
+        "'quantity | paper | model | tolerance | ok', write figures like Figs. 4-12 and validation.json.",
+        outputs=(
+            "figures folder (default: results/validation/)",
+            "print the validation JSON alone on stdout",
+            "skip the figures",
+        ),
+        study=False,
+    )
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    log = logger(args.json)
+    val = run_validation(log=log)
+    out = args.out or default_out("validation")
+    report = clean_nan(val.report)
+    with staged_dir(out) as tmp:
+        write_json(tmp / "validation.json", report)
+        if not args.no_plots:
+            r = val.runs
+            files = plot_validation(tmp, r["longitudinal"], r["longitudinal_study"], r["steering"], r["pid"])
+            log(f"figures written to {out}/ ({', '.join(f.name for f in files)})")
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        rows = [("quantity", "paper", "model", "tolerance", "ok")] + [c.row() for c in val.checks]
+        print(format_rows(rows, sep=" | ", rule="-+-"))
+        print(f"\n{'all quantities within tolerance' if val.ok else 'SOME QUANTITIES OUT OF TOLERANCE'}")
+    return 0 if val.ok else 1

@@ -1,0 +1,115 @@
+"""Discrete LQI design on the linearised lateral model (the model-based linear baseline).
+
+Plant: :func:`~wdr_control.linear.lateral_model` at the nominal trim, sampled
+with a zero-order hold at the controller period T (exact, matrix exponential).  Augmented
+with the integral of the float heading error z_{k+1} = z_k + T (psi_F,k - psi_set).
+Gains: ``dlqr`` on the augmented system, weights Q = diag over (psi_F error,
+psi_G - psi_F, r_F, r_G, z) and R on the rudder.  State estimate: steady-state Kalman
+filter (current-estimator form) from the four yaw measurements psi_F, psi_G, r_F, r_G.
+All in SI/rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg as sla
+
+from ..linear.linearize import LATERAL_STATES, OUTPUTS, lateral_model
+from ..linear.trim import Trim
+
+
+@dataclass(frozen=True)
+class LQIWeights:
+    """LQR weights and Kalman-filter noise of the LQI (SI, rad); read from the controller
+    file by :class:`~wdr_control.controllers.lqi.LQI` (``controllers/lqi.toml``)."""
+
+    q_heading: float  # 1/rad^2 on psi_F - psi_set
+    q_difference: float  # 1/rad^2 on psi_G - psi_F
+    q_rate: float  # s^2/rad^2 on r_F and r_G
+    q_integral: float  # 1/(rad s)^2 on the error integral
+    r_rudder: float  # 1/rad^2 on the rudder
+    meas_heading_std_rad: float  # compass noise assumed by the filter
+    meas_rate_std_rads: float  # gyro noise assumed by the filter
+    process_std: float  # rudder-equivalent process noise (rad)
+
+
+@dataclass(frozen=True)
+class LQIDesign:
+    period_s: float
+    Ad: np.ndarray
+    Bd: np.ndarray
+    C: np.ndarray  # y = C x (psi_F, psi_G, r_F, r_G)
+    Kx: np.ndarray  # u = -Kx (x - x_ref) - Kz z
+    Kz: float
+    M: np.ndarray  # Kalman filter gain (current estimator)
+    states: tuple[str, ...]
+    trim: Trim
+
+    def compensator(self) -> control.StateSpace:
+        """Discrete compensator y -> u (reference 0), state [x_hat_pred; z]."""
+        n = self.Ad.shape[0]
+        I_MC = np.eye(n) - self.M @ self.C
+        AK = self.Ad - self.Bd @ self.Kx
+        cF = np.zeros((1, self.C.shape[0]))
+        cF[0, 0] = 1.0
+        Ac = np.block([[AK @ I_MC, -self.Bd * self.Kz], [np.zeros((1, n)), np.ones((1, 1))]])
+        Bc = np.vstack([AK @ self.M, self.period_s * cF])
+        Cc = np.hstack([-self.Kx @ I_MC, [[-self.Kz]]])
+        Dc = -self.Kx @ self.M
+        return control.ss(Ac, Bc, Cc, Dc, self.period_s, inputs=list(OUTPUTS), outputs=["rudder"], name="lqi")
+
+    def loop(self, plant: control.StateSpace | None = None) -> control.StateSpace:
+        """Loop transfer function broken at the rudder (negative-feedback convention),
+        L = -K(z) G(z), with G the ZOH-sampled ``plant`` (default: the design model)."""
+        if plant is None:
+            G = control.ss(self.Ad, self.Bd, self.C, np.zeros((self.C.shape[0], 1)), self.period_s)
+        else:
+            G = control.c2d(plant, self.period_s, "zoh")
+        L = control.series(G, self.compensator())
+        return control.ss(L.A, L.B, -L.C, -L.D, self.period_s, name="L_lqi")
+
+
+def design_lqi(trim: Trim, period_s: float, w: LQIWeights) -> LQIDesign:
+    """Discrete LQI with a steady-state Kalman filter at a trim point.
+
+    Parameters
+    ----------
+    trim : Trim
+        The operating point (the nominal, current-free trim for the controller).
+    period_s : float
+        Sample period (s).
+    w : LQIWeights
+        Weights and noise levels.
+
+    Returns
+    -------
+    LQIDesign
+        Gains ``Kx``, ``Kz``, filter gain ``M`` and the sampled model.
+    """
+    lin = lateral_model(trim)
+    A, B, C = np.asarray(lin.A), np.asarray(lin.B), np.asarray(lin.C)
+    n = A.shape[0]
+    E = sla.expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * period_s)
+    Ad, Bd = E[:n, :n], E[:n, n:]
+    iF, iG = LATERAL_STATES.index("psi_F"), LATERAL_STATES.index("psi_G")
+    irF, irG = LATERAL_STATES.index("r_F"), LATERAL_STATES.index("r_G")
+    Aa = np.block([[Ad, np.zeros((n, 1))], [period_s * np.eye(1, n, iF), np.ones((1, 1))]])
+    Ba = np.vstack([Bd, [[0.0]]])
+    Q = np.zeros((n + 1, n + 1))
+    Q[iF, iF] += w.q_heading
+    dvec = np.zeros(n + 1)
+    dvec[iG], dvec[iF] = 1.0, -1.0
+    Q += w.q_difference * np.outer(dvec, dvec)
+    Q[irF, irF] += w.q_rate
+    Q[irG, irG] += w.q_rate
+    Q[n, n] += w.q_integral
+    K, _, _ = control.dlqr(Aa, Ba, Q, np.array([[w.r_rudder]]))
+    K = np.asarray(K)
+    Qn = (w.process_std**2) * (Bd @ Bd.T) + 1e-8 * np.eye(n)
+    Rn = np.diag([w.meas_heading_std_rad**2] * 2 + [w.meas_rate_std_rads**2] * 2)
+    Pn = sla.solve_discrete_are(Ad.T, C.T, Qn, Rn)
+    M = Pn @ C.T @ np.linalg.inv(C @ Pn @ C.T + Rn)
+    return LQIDesign(period_s, Ad, Bd, C, K[:, :n], float(K[0, n]), M, LATERAL_STATES, trim)

@@ -1,0 +1,45 @@
+"""The one exception hierarchy of wdr-control.
+
+Every error the toolkit raises on purpose derives from :class:`WdrControlError`, so a
+script can catch them all at once; the CLI turns a :class:`ConfigError` (a user mistake
+in an input file) into one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class WdrControlError(Exception):
+    """Base class of the errors wdr-control raises on purpose."""
+
+
+class ConfigError(WdrControlError):
+    """A user mistake in an input file: which file, which key, what was expected.
+
+    Parameters
+    ----------
+    path : str or Path or None
+        The file the mistake is in (None for input that did not come from a file).
+    key : str or None
+        Dotted key within the file (e.g. ``"waves.height_m"``), or None for the whole file.
+    message : str
+        What was expected, in words.
+    """
+
+    def __init__(self, path: str | Path | None, key: str | None, message: str):
+        self.path = str(path) if path is not None else None
+        self.key = key
+        self.message = message
+        where = self.path or "<input>"
+        if key:
+            where += f": key '{key}'"
+        super().__init__(f"{where}: {message}")
+
+
+class TrimError(WdrControlError):
+    """No steady straight running exists (or Newton's method could not find it)."""
+
+
+class SimulationError(WdrControlError):
+    """The simulated plant left the model's range of validity (e.g. the state diverged)."""

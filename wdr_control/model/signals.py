@@ -1,0 +1,65 @@
+"""Names, units and index maps of the model's vectors: state, environment, outputs.
+
+Naming convention (see ``docs/develop.md``): inside the package a quantity is named by its
+paper symbol (``psi_F``, ``r_G``, ``u``), in SI units and radians.  Names that leave the
+package -- CSV columns, python-control signal labels, JSON keys -- are the spelled-out
+name of :data:`SIGNALS` plus, where the value is shown in another unit than SI, that unit
+(``psi_float_deg``).  No other spelling is used, and vectors are indexed only through the
+maps below (``IX["psi_F"]``, ``ENV_IX["current_speed_mps"]``, ``OUT_IX["thrust"]``).
+"""
+
+from __future__ import annotations
+
+#: State of Eq. (1): positions of the CG (north, east), umbilical roll and pitch, float and
+#: glider headings, surge/sway of the CG, roll/pitch rates, float and glider yaw rates.
+STATE_NAMES = ("xi", "eta", "phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
+IX = {n: i for i, n in enumerate(STATE_NAMES)}
+
+#: Environment vector (constant over a run), SI units and radians.
+# fmt: off
+ENV_NAMES = ("wave_amp_m", "wave_number_radpm", "wave_freq_rads", "wave_dir_rad",
+             "current_speed_mps", "current_dir_rad", "current_on_glider", "thrust_ref_n")
+# fmt: on
+ENV_IX = {n: i for i, n in enumerate(ENV_NAMES)}
+
+#: Model outputs (``WDRModel.outputs``), SI units and radians.
+# fmt: off
+OUTPUT_NAMES = ("psi_F", "psi_G", "r_F", "r_G", "u_F", "v_F", "u_G", "v_G", "theta", "phi",
+                "north", "east", "float_north", "float_east", "zeta_F", "thrust",
+                "float_vn", "float_ve", "w", "u_F_rel", "u_G_rel")
+# fmt: on
+OUT_IX = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+#: The heading-relevant states (positions dropped; they do not feed back in the
+#: wave-averaged model): the prediction and estimation state.
+REDUCED_NAMES = ("phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
+RIX = {n: i for i, n in enumerate(REDUCED_NAMES)}
+#: Indices of the reduced state in the full state.
+FULL_FROM_REDUCED = tuple(IX[n] for n in REDUCED_NAMES)
+
+#: Measured outputs of a real WDR (compasses, gyros, float GPS velocity), in this order.
+MEAS_NAMES = ("psi_F", "psi_G", "r_F", "r_G", "float_vn", "float_ve")
+
+#: Paper symbol -> (spelled-out name, SI unit) for the signals that leave the package.
+SIGNALS = {
+    "psi_F": ("psi_float", "rad"),
+    "psi_G": ("psi_glider", "rad"),
+    "r_F": ("r_float", "rad/s"),
+    "r_G": ("r_glider", "rad/s"),
+    "delta": ("rudder", "rad"),
+    "u_F": ("u_float", "m/s"),
+    "u_G": ("u_glider", "m/s"),
+    "theta": ("theta", "rad"),
+    "phi": ("phi", "rad"),
+    "north": ("north", "m"),
+    "east": ("east", "m"),
+    "float_north": ("float_north", "m"),
+    "float_east": ("float_east", "m"),
+    "zeta_F": ("heave_float", "m"),
+    "thrust": ("thrust", "N"),
+}
+
+
+def signal_name(symbol: str) -> str:
+    """Spelled-out name of a paper symbol (``"psi_F"`` -> ``"psi_float"``)."""
+    return SIGNALS[symbol][0]

@@ -1,0 +1,1 @@
+"""Output: result folders, CSV/JSON writers, terminal tables and PNG plots."""

@@ -1,0 +1,108 @@
+"""The wave-resolved plant as compiled CasADi functions.
+
+Per controller sample there is one call into compiled code that advances the plant by
+``period_s / dt_s`` steps (``mapaccum`` over the C-compiled RK4 step with the rudder
+actuator), so there is no Python work per plant step.  Augmented state
+``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..model import ENV_NAMES, ModelParams, build_model
+from ..numerics.compile_cache import compile_function
+from ..numerics.memo import memo
+from .actuator import rudder_after_step
+
+NX = 12
+NXA = NX + 2  #: augmented state: x, rudder angle, time
+
+
+def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
+    """One plant step with the actuator: ``(xa, cmd, env) -> xa_next`` over ``dt`` s.
+
+    The rudder moves toward the command ``cmd`` (rad) within the model file's angle and
+    rate limits (:func:`rudder_after_step`), then the model is integrated by one RK4 step
+    with that rudder held.
+    """
+    model = build_model(P, variant)
+    xa = ca.SX.sym("xa", NXA)
+    cmd = ca.SX.sym("cmd")
+    env = ca.SX.sym("env", len(ENV_NAMES))
+    x, d, t = xa[:NX], xa[NX], xa[NX + 1]
+    d_new = rudder_after_step(P, d, cmd, dt)
+    x_new = model.rk4_expr(x, d_new, t, env, dt)
+    return ca.Function(
+        "wdr_plant_step", [xa, cmd, env], [ca.vertcat(x_new, d_new, t + dt)], ["xa", "cmd", "env"], ["xa_next"]
+    )
+
+
+class Plant:
+    """Compiled plant functions for one (vehicle, variant, dt); get one with :meth:`get`."""
+
+    def __init__(self, P: ModelParams, variant: str, dt: float):
+        self.P, self.variant, self.dt = P, variant, dt
+        self.model = build_model(P, variant)
+        self._step_sx = plant_step(P, variant, dt)
+        self.outputs = compile_function(self.model.output_fn)
+        self._blocks: dict[int, _Buffered] = {}
+        self._maps: dict[int, _Buffered] = {}
+
+    @staticmethod
+    def get(P: ModelParams, variant: str, dt: float) -> Plant:
+        """The (memoised) plant of a vehicle, variant and step ``dt`` (s)."""
+        return _plant(P, variant, round(dt, 12))
+
+    def block(self, n: int) -> _Buffered:
+        """``(xa, cmd, env) -> (trajectory NXA x n, outputs at the end)``: n plant steps."""
+        if n not in self._blocks:
+            xa = ca.MX.sym("xa", NXA)
+            cmd = ca.MX.sym("cmd")
+            env = ca.MX.sym("env", self.model.env.numel())
+            X = self._step_sx.mapaccum("acc", n)(xa, cmd, env)
+            y = self.model.output_fn(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env)
+            fn = ca.Function(f"wdr_block{n}", [xa, cmd, env], [X, y])
+            self._blocks[n] = _Buffered(compile_function(fn))
+        return self._blocks[n]
+
+    def outputs_over(self, traj: np.ndarray, env: np.ndarray) -> np.ndarray:
+        """Outputs (OUTPUT_NAMES x N) along a trajectory of augmented states (NXA x N)."""
+        n = traj.shape[1]
+        if n not in self._maps:
+            self._maps[n] = _Buffered(self.outputs.map(n))
+        return self._maps[n](traj[:NX], traj[NX], traj[NX + 1], env)[0].copy()
+
+
+@memo(maxsize=8)
+def _plant(P: ModelParams, variant: str, dt: float) -> Plant:
+    return Plant(P, variant, dt)
+
+
+class _Buffered:
+    """Call a compiled Function through CasADi's buffer interface: inputs and outputs live
+    in preallocated column-major numpy arrays (no per-call conversions)."""
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        buf, self._call = fn.buffer()
+        self._buf = buf
+        self._in = [np.zeros(fn.size_in(i), order="F") for i in range(fn.n_in())]
+        self._flat_out = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self.out = [f.reshape(fn.size_out(i), order="F") for i, f in enumerate(self._flat_out)]
+        self._flat_in = [a.reshape(-1, order="F") for a in self._in]
+        for i, a in enumerate(self._flat_in):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._flat_out):
+            buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args):
+        for dst, a in zip(self._in, args):
+            a = np.asarray(a, float)
+            if a.size == dst.size:
+                dst[...] = a.reshape(dst.shape, order="F")
+            else:  # broadcast a column over mapped columns
+                dst[...] = a.reshape(-1, 1)
+        self._call()
+        return self.out

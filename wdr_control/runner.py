@@ -1,0 +1,67 @@
+"""Run one study: every ``[[controllers]]`` entry on the wave-resolved plant, metrics, and the
+results folder (``metrics.json``, one CSV per controller, PNG plots)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from .errors import ConfigError
+from .metrics import result_metrics
+from .output.folders import staged_dir
+from .output.plots import plot_study
+from .output.writers import clean_nan, write_csv, write_json
+from .settings import Study
+from .simulation import SimResult, make_controller, simulate
+
+
+def default_out(name: str) -> Path:
+    """Default results folder of a study or command: ``results/<name>`` in the working folder."""
+    return Path("results") / name
+
+
+def run_study(
+    study: Study,
+    out: str | Path | None = None,
+    plots: bool = True,
+    log: Callable[[str], None] = print,
+    progress: Callable[[str], Callable[[float], None] | None] | None = None,
+) -> tuple[dict, Path, list[SimResult]]:
+    """Run every controller of a study and write its results folder.
+
+    Parameters
+    ----------
+    study : Study
+    out : path, optional
+        Results folder (default ``results/<study name>``); written atomically at the end.
+    plots : bool
+        Write the PNG plots.
+    log : callable
+        Receives one line of text per event.
+    progress : callable, optional
+        ``progress(controller_name)`` returns a callback ``f(fraction)`` (or None).
+
+    Returns
+    -------
+    (metrics, out, results)
+        ``metrics`` as written to ``metrics.json``; the folder; one SimResult per controller.
+    """
+    if not study.controllers:
+        raise ConfigError(study.path, "controllers", "the study has no [[controllers]] to run")
+    ctls = [make_controller(spec, study) for spec in study.controllers]  # check all before running
+    out = Path(out) if out else default_out(study.name)
+    results = []
+    for ctl in ctls:
+        log(f"running {ctl.name} ({study.duration_s:g} s, dt {study.dt_s:g} s) ...")
+        res = simulate(study, ctl, progress=progress(ctl.name) if progress else None)
+        for msg in res.messages:
+            log(f"  {ctl.name}: {msg}")
+        results.append(res)
+    metrics = clean_nan({"study": study.name, "controllers": {r.controller: result_metrics(r) for r in results}})
+    with staged_dir(out) as tmp:
+        for r in results:
+            write_csv(tmp / f"{r.controller}.csv", r.columns)
+        write_json(tmp / "metrics.json", metrics)
+        if plots:
+            plot_study(results, tmp, study.name)
+    return metrics, out, results

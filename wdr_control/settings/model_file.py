@@ -1,0 +1,135 @@
+"""Reading a vehicle file (``models/<name>.toml``) into :class:`~wdr_control.model.ModelParams`.
+
+Table 1 of the paper under ``[vehicle]``, the hydrodynamic closure under ``[added_mass]``,
+``[hydro]``, ``[rudder]``, ``[thrust]``, model options under ``[options]``.  Keys ending in
+``_deg`` are degrees and become radians here.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..model.params import BodyHydro, ModelParams
+from .toml_reader import TableReader, read_toml
+
+
+def _body(r: TableReader | None) -> BodyHydro:
+    if r is None:
+        return BodyHydro()
+    nn = dict(nonnegative=True)
+    b = BodyHydro(
+        surge_linear=r.number("surge_linear_nspm", 0.0, **nn, unit="N s/m"),
+        surge_quadratic=r.number("surge_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
+        sway_linear=r.number("sway_linear_nspm", 0.0, **nn, unit="N s/m"),
+        sway_quadratic=r.number("sway_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
+        heave_linear=r.number("heave_linear_nspm", 0.0, **nn, unit="N s/m"),
+        heave_quadratic=r.number("heave_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
+        lateral_center_aft=r.number("lateral_center_aft_m", 0.0, unit="m"),
+        yaw_linear=r.number("yaw_linear_nmsprad", 0.0, **nn, unit="N m s/rad"),
+        yaw_quadratic=r.number("yaw_quadratic_nms2prad2", 0.0, **nn, unit="N m s^2/rad^2"),
+    )
+    r.finish()
+    return b
+
+
+def load_model_file(path: str | Path) -> ModelParams:
+    """Read and check a vehicle file; raises :class:`ConfigError` naming file and key."""
+    path = Path(path)
+    top = TableReader(read_toml(path), path)
+    name = top.string("name", path.stem)
+    v = top.table("vehicle", required=True)
+    pos = dict(positive=True)
+    m_F = v.number("mass_float_kg", required=True, **pos, unit="kg")
+    m_G = v.number("mass_glider_kg", required=True, **pos, unit="kg")
+    x_F = v.number("float_cg_x_m", 0.0, unit="m")
+    Iz_F = v.number("yaw_inertia_float_kgm2", required=True, **pos, unit="kg m^2")
+    Iz_G = v.number("yaw_inertia_glider_kgm2", required=True, **pos, unit="kg m^2")
+    W = v.number("weight_in_water_glider_n", required=True, **pos, unit="N")
+    L = v.number("umbilical_length_m", required=True, **pos, unit="m")
+    S = v.number("rudder_area_m2", required=True, **pos, unit="m^2")
+    rho = v.number("water_density_kgm3", 1025.0, **pos, unit="kg/m^3")
+    v.finish()
+
+    am = top.table("added_mass")
+    if am is not None:
+        a_h = am.number("horizontal_ratio", 0.1, nonnegative=True)
+        a_v = am.number("vertical_ratio", 2.1, nonnegative=True)
+        a_y = am.number("yaw_ratio", 0.0, nonnegative=True)
+        am.finish()
+    else:
+        a_h, a_v, a_y = 0.1, 2.1, 0.0
+
+    hy = top.table("hydro", required=True)
+    fl = _body(hy.table("float", required=True))
+    gl = _body(hy.table("glider", required=True))
+    hy.finish()
+
+    rd = top.table("rudder", required=True)
+    CL = rd.number("lift_slope_per_rad", required=True, **pos, unit="1/rad")
+    CD0 = rd.number("drag_zero", 0.0, nonnegative=True)
+    CD2 = rd.number("drag_quadratic_per_rad2", 0.0, nonnegative=True, unit="1/rad^2")
+    arm = rd.number("arm_m", required=True, **pos, unit="m")
+    dmax = rd.number("max_angle_deg", 30.0, positive=True, max=90.0, unit="deg")
+    rmax = rd.number("max_rate_deg_s", 10.0, positive=True, unit="deg/s")
+    rd.finish()
+
+    th = top.table("thrust", required=True)
+    H_ref = th.number("reference_height_m", 0.2, **pos, unit="m")
+    lens = th.raw("wave_lengths_m")
+    umbs = th.raw("umbilical_lengths_m")
+    tab = th.raw("table_n")
+
+    def _vec(val, key):
+        if (
+            not isinstance(val, list)
+            or not val
+            or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in val)
+        ):
+            raise th.error(key, "expected a non-empty array of numbers")
+        out = tuple(float(x) for x in val)
+        if any(b <= a for a, b in zip(out, out[1:])):
+            raise th.error(key, "values must be strictly increasing")
+        return out
+
+    lens = _vec(lens, "wave_lengths_m")
+    umbs = _vec(umbs, "umbilical_lengths_m")
+    if (
+        not isinstance(tab, list)
+        or len(tab) != len(lens)
+        or any(not isinstance(row, list) or len(row) != len(umbs) for row in tab)
+    ):
+        raise th.error("table_n", f"expected {len(lens)} rows (wave lengths) of {len(umbs)} values (umbilical lengths)")
+    table = tuple(_vec_plain(row, th) for row in tab)
+    n_exp = th.number("height_exponent", 2.0, nonnegative=True)
+    u_op = th.number("operating_speed_mps", 0.3, **pos, unit="m/s")
+    k_u = th.number("speed_sensitivity", 0.5, nonnegative=True)
+    pulse = th.string("pulse", "mean", choices=("mean", "heave_squared"))
+    th.finish()
+
+    op = top.table("options")
+    opts = {}
+    if op is not None:
+        opts = dict(
+            coriolis_block=op.string("coriolis_block", "paper", choices=("paper", "consistent")),
+            eq49_signs=op.string("eq49_signs", "derived", choices=("derived", "extracted")),
+            z_in_translation=op.boolean("z_in_translation", True),
+            rudder_drag=op.string("rudder_drag", "resists", choices=("resists", "paper")),
+        )
+        op.finish()
+    top.finish()
+    # fmt: off
+    return ModelParams(
+        name=name, path=str(path), m_F=m_F, m_G=m_G, x_F=x_F, Iz_F=Iz_F, Iz_G=Iz_G, W=W, L=L, S=S, rho=rho,
+        added_horizontal=a_h, added_vertical=a_v, added_yaw=a_y, float_hydro=fl, glider_hydro=gl, CL_slope=CL,
+        CD0=CD0, CD2=CD2, rudder_arm=arm, rudder_max=math.radians(dmax), rudder_rate_max=math.radians(rmax),
+        thrust_H_ref=H_ref, thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
+        thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, **opts
+    )
+    # fmt: on
+
+
+def _vec_plain(row, th: TableReader) -> tuple[float, ...]:
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or x < 0 for x in row):
+        raise th.error("table_n", "thrust values must be non-negative numbers (N)")
+    return tuple(float(x) for x in row)

@@ -1,0 +1,246 @@
+"""Study files: the one user-facing input format (TOML), parsed into frozen dataclasses.
+
+This is the only layer that reads files and turns degrees into radians.  A mistake stops
+here with one :class:`~wdr_control.errors.ConfigError` naming the file and the key.
+See ``studies/default.toml`` for the keys; angles in files are degrees clockwise from north.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..model import ModelParams
+from .locate import resolve_named_file, shipped_file
+from .model_file import load_model_file
+from .toml_reader import TableReader, read_toml
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """Piecewise-constant heading schedule: ``schedule[i] = (t_s, heading_rad)``."""
+
+    target: str  #: "float" or "glider"
+    schedule: tuple[tuple[float, float], ...]
+
+    def at(self, t_s: float) -> float:
+        """Heading set point (rad) in force at time ``t_s`` (s)."""
+        value = self.schedule[0][1]
+        for t0, h in self.schedule:
+            if t_s + 1e-9 >= t0:
+                value = h
+            else:
+                break
+        return value
+
+    def preview(self, times_s: Sequence[float]) -> np.ndarray:
+        """Set points (rad) over future times (s), for predictive controllers."""
+        return np.array([self.at(t) for t in times_s])
+
+    def change_times(self) -> list[float]:
+        """Times (s) at which the set point changes (the first is the start)."""
+        return [t for t, _ in self.schedule]
+
+
+@dataclass(frozen=True)
+class Waves:
+    height_m: float
+    length_m: float
+    direction_rad: float  # direction the waves travel toward, clockwise from north
+
+
+@dataclass(frozen=True)
+class Current:
+    speed_mps: float
+    direction_rad: float  # direction it flows toward, clockwise from north
+    acts_on: str  # "float" (the paper's surface current) or "both"
+
+
+@dataclass(frozen=True)
+class Initial:
+    heading_float_rad: float = 0.0
+    heading_glider_rad: float = 0.0
+    speed_mps: float = 0.0  # initial surge speed of the CG (default: at rest)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    heading_std_rad: float = 0.0
+    yaw_rate_std_rads: float = 0.0
+    gps_velocity_std_mps: float = 0.0
+    seed: int = 1
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str
+    type: str  # key of CONTROLLER_TYPES, or "python"
+    settings: dict[str, Any]  # merged settings (controller file, then study overrides)
+    source: str  # file the settings come from (for error messages)
+    cls: str | None = None  # "module:Class" for type = "python"
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    path: str
+    model: ModelParams
+    duration_s: float
+    dt_s: float
+    waves: Waves | None
+    current: Current | None
+    initial: Initial
+    setpoint: Setpoint | None
+    controllers: tuple[ControllerSpec, ...]
+    sensors: Sensors | None = None
+    record_dt_s: float = 0.1
+
+
+def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
+    prefix = f"controllers[{index}]"
+    if not isinstance(entry, dict):
+        raise ConfigError(path, prefix, "expected a table [[controllers]]")
+    study_keys = dict(entry)
+    name = study_keys.pop("name", None)
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError(path, f"{prefix}.name", "missing or not a string (each [[controllers]] needs a name)")
+    if any(c in name for c in "/\\") or name.startswith("."):
+        raise ConfigError(path, f"{prefix}.name", f"{name!r} must not contain path separators")
+    settings: dict[str, Any] = {}
+    source = str(path)
+    cfg = study_keys.pop("config", None)
+    if cfg is not None:
+        if not isinstance(cfg, str):
+            raise ConfigError(path, f"{prefix}.config", "expected a controller file name or path")
+        cpath = resolve_named_file(cfg, "controllers", path, f"{prefix}.config")
+        settings.update(read_toml(cpath))
+        source = str(cpath)
+    if study_keys:
+        source = source if cfg is None else f"{source} (overridden by {path})"
+    settings.update(study_keys)
+    ctype = settings.pop("type", None)
+    if ctype is None:
+        raise ConfigError(
+            source,
+            f"{prefix}.type" if cfg is None else "type",
+            'missing controller type (e.g. "pid", "lqi", "nmpc", "open-loop", "python")',
+        )
+    if not isinstance(ctype, str) or not ctype:
+        raise ConfigError(source, "type", f"expected a controller type name, got {ctype!r}")
+    cls = None
+    if ctype == "python":
+        cls = settings.pop("class", None)
+        if not isinstance(cls, str) or ":" not in cls:
+            raise ConfigError(source, "class", 'type = "python" needs class = "module:Class"')
+    return ControllerSpec(name=name, type=ctype, settings=settings, source=source, cls=cls)
+
+
+def _setpoint(r: TableReader | None) -> Setpoint | None:
+    if r is None:
+        return None
+    target = r.string("target", "float", choices=("float", "glider"))
+    if r.has("heading_deg") and r.has("schedule"):
+        raise r.error("schedule", "give either heading_deg or schedule, not both")
+    if r.has("schedule"):
+        sched = r.pairs("schedule", unit=("s", "deg"))
+        if sched[0][0] > 0:
+            sched = [(0.0, sched[0][1])] + sched
+    else:
+        sched = [(0.0, r.number("heading_deg", required=True, unit="deg"))]
+    r.finish()
+    return Setpoint(target=target, schedule=tuple((t, math.radians(h)) for t, h in sched))
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and check a study file (see ``studies/default.toml``)."""
+    path = Path(path)
+    top = TableReader(read_toml(path), path)
+    name = top.string("name", path.stem)
+    model_ref = top.string("model", "ocean_rambler")
+    model_path = resolve_named_file(model_ref, "models", path, "model")
+    model = load_model_file(model_path)
+    duration = top.number("duration_s", required=True, positive=True, unit="s")
+    dt = top.number("dt_s", 0.05, positive=True, max=1.0, unit="s")
+    if dt > duration:
+        raise top.error("dt_s", f"plant step {dt:g} s is longer than duration_s {duration:g} s")
+    record_dt = top.number("record_dt_s", 0.1, positive=True, unit="s")
+
+    waves = None
+    wr = top.table("waves")
+    if wr is not None:
+        h = wr.number("height_m", required=True, nonnegative=True, max=5.0, unit="m")
+        lam = wr.number("length_m", required=True, positive=True, unit="m")
+        wd = wr.number("direction_deg", 0.0, unit="deg")
+        wr.finish()
+        waves = Waves(h, lam, math.radians(wd)) if h > 0 else None
+
+    current = None
+    cr = top.table("current")
+    if cr is not None:
+        sp = cr.number("speed_mps", required=True, nonnegative=True, max=3.0, unit="m/s")
+        cd = cr.number("direction_deg", 0.0, unit="deg")
+        on = cr.string("acts_on", "float", choices=("float", "both"))
+        cr.finish()
+        current = Current(sp, math.radians(cd), on)
+
+    ir = top.table("initial")
+    initial = Initial()
+    if ir is not None:
+        initial = Initial(
+            math.radians(ir.number("heading_float_deg", 0.0, unit="deg")),
+            math.radians(ir.number("heading_glider_deg", 0.0, unit="deg")),
+            ir.number("speed_mps", 0.0, min=-1.0, max=2.0, unit="m/s"),
+        )
+        ir.finish()
+
+    setpoint = _setpoint(top.table("setpoint"))
+
+    sensors = None
+    sr = top.table("sensors")
+    if sr is not None:
+        sensors = Sensors(
+            math.radians(sr.number("heading_std_deg", 0.0, nonnegative=True, unit="deg")),
+            math.radians(sr.number("yaw_rate_std_deg_s", 0.0, nonnegative=True, unit="deg/s")),
+            sr.number("gps_velocity_std_mps", 0.0, nonnegative=True, unit="m/s"),
+            sr.integer("seed", 1, min=0),
+        )
+        sr.finish()
+
+    entries = top.raw("controllers", [])
+    if not isinstance(entries, list):
+        raise top.error("controllers", "expected an array of tables [[controllers]]")
+    specs = tuple(_controller(e, i, path) for i, e in enumerate(entries))
+    names = [s.name for s in specs]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise top.error("controllers", f"controller names must be unique, {sorted(dup)[0]!r} repeats")
+    top.finish()
+    # fmt: off
+    return Study(
+        name=name, path=str(path), model=model, duration_s=duration, dt_s=dt, waves=waves, current=current,
+        initial=initial, setpoint=setpoint, controllers=specs, sensors=sensors, record_dt_s=record_dt
+    )
+    # fmt: on
+
+
+def default_study_path() -> Path:
+    """The shipped default study (the paper's heading-control scenario)."""
+    return shipped_file("studies", "default")
+
+
+def find_study(ref: str | Path | None) -> Path:
+    """A study given on the command line: an existing path, or a name looked up in
+    ``studies/`` of the working folder, then among the shipped studies; None gives the
+    default study."""
+    if ref is None:
+        return default_study_path()
+    p = Path(ref)
+    if p.is_file():
+        return p
+    return resolve_named_file(str(ref), "studies", None, None)
