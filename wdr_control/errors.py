@@ -43,3 +43,8 @@ class TrimError(WdrControlError):
 
 class SimulationError(WdrControlError):
     """The simulated plant left the model's range of validity (e.g. the state diverged)."""
+
+
+class OutputError(WdrControlError):
+    """An output folder cannot be used safely (a file, a link elsewhere, unwritable, or a
+    folder with data the toolkit did not write)."""

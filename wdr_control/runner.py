@@ -8,7 +8,7 @@ from pathlib import Path
 
 from .errors import ConfigError
 from .metrics import result_metrics
-from .output.folders import staged_dir
+from .output.folders import check_out_dir, staged_dir
 from .output.plots import plot_study
 from .output.writers import clean_nan, write_csv, write_json
 from .settings import Study
@@ -49,7 +49,7 @@ def run_study(
     if not study.controllers:
         raise ConfigError(study.path, "controllers", "the study has no [[controllers]] to run")
     ctls = [make_controller(spec, study) for spec in study.controllers]  # check all before running
-    out = Path(out) if out else default_out(study.name)
+    out = check_out_dir(out if out else default_out(study.name))  # a bad folder fails before any work
     results = []
     for ctl in ctls:
         log(f"running {ctl.name} ({study.duration_s:g} s, dt {study.dt_s:g} s) ...")
