@@ -78,9 +78,35 @@ def result_metrics(res) -> dict:
     out["rudder"] = rudder_metrics(c["t_s"], c["rudder_deg"])
     out["solver"] = res.solver
     out["wall_s"] = res.wall_s
+    out["faults"] = res.faults
+    out["warnings"] = run_warnings(res)
+    out["failed"] = run_failed(res)
     if res.messages:
         out["messages"] = list(res.messages)
     return out
+
+
+#: A run in which more than this fraction of the solves failed is reported as failed.
+FAILED_SOLVE_FRACTION = 0.5
+
+
+def run_warnings(res) -> list[str]:
+    """Short warnings of a run: non-finite commands, solver failures."""
+    out = []
+    if res.faults:
+        out.append(f"{res.faults} of {res.samples} commands not finite (previous command held)")
+    s = res.solver or {}
+    if s.get("failures"):
+        n = max(1, s.get("solves", 0))
+        out.append(f"{s['failures']} of {n} solves failed ({100 * s['failures'] / n:.1f} %)")
+    return out
+
+
+def run_failed(res) -> bool:
+    """A run that must not look like a success: any non-finite command, or more than
+    :data:`FAILED_SOLVE_FRACTION` of the solves failed."""
+    s = res.solver or {}
+    return bool(res.faults or s.get("failures", 0) > FAILED_SOLVE_FRACTION * max(1, s.get("solves", 0)))
 
 
 def float_lag_s(

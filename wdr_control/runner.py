@@ -26,6 +26,7 @@ def run_study(
     plots: bool = True,
     log: Callable[[str], None] = print,
     progress: Callable[[str], Callable[[float], None] | None] | None = None,
+    allow_plugins: bool = True,
 ) -> tuple[dict, Path, list[SimResult]]:
     """Run every controller of a study and write its results folder.
 
@@ -40,6 +41,8 @@ def run_study(
         Receives one line of text per event.
     progress : callable, optional
         ``progress(controller_name)`` returns a callback ``f(fraction)`` (or None).
+    allow_plugins : bool
+        False refuses ``type = "python"`` controllers (they run code from the study).
 
     Returns
     -------
@@ -48,7 +51,7 @@ def run_study(
     """
     if not study.controllers:
         raise ConfigError(study.path, "controllers", "the study has no [[controllers]] to run")
-    ctls = [make_controller(spec, study) for spec in study.controllers]  # check all before running
+    ctls = [make_controller(spec, study, allow_plugins) for spec in study.controllers]  # check all before running
     out = check_out_dir(out if out else default_out(study.name))  # a bad folder fails before any work
     results = []
     for ctl in ctls:

@@ -10,9 +10,12 @@ Everything is SI and radians; degrees appear only in the recorded columns (names
 from __future__ import annotations
 
 import math
+import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -57,6 +60,10 @@ class SimResult:
     wall_s: float
     messages: list[str] = field(default_factory=list)
     change_times: tuple[float, ...] = ()
+    #: samples whose command was not a finite number (the actuator held the previous one)
+    faults: int = 0
+    #: controller samples in the run
+    samples: int = 0
 
 
 def initial_state(study: Study) -> np.ndarray:
@@ -74,8 +81,11 @@ def study_envs(study: Study) -> tuple[np.ndarray, np.ndarray]:
     return make_env(P, study.waves, study.current), make_env(P, study.waves, None)
 
 
-def make_controller(spec: ControllerSpec, study: Study) -> Controller:
+def make_controller(spec: ControllerSpec, study: Study, allow_plugins: bool = True) -> Controller:
     """Build the controller of a study entry.
+
+    A ``type = "python"`` entry imports and runs the named module, like an ``import``: the
+    study file's folder and the working folder are importable for it.
 
     Parameters
     ----------
@@ -83,6 +93,9 @@ def make_controller(spec: ControllerSpec, study: Study) -> Controller:
         The entry (type, merged settings, source file).
     study : Study
         The study it runs in (its design model, plant step, set point).
+    allow_plugins : bool
+        False refuses ``type = "python"`` entries (``--no-plugins``): a study file from
+        someone else then cannot run code.
 
     Returns
     -------
@@ -106,8 +119,14 @@ def make_controller(spec: ControllerSpec, study: Study) -> Controller:
         source=spec.source,
     )
     if spec.type == "python":
+        if not allow_plugins:
+            raise ConfigError(
+                spec.source,
+                "type",
+                f"controller {spec.name!r} is a Python plug-in ({spec.cls}), refused by --no-plugins",
+            )
         try:
-            cls = load_class(spec.cls)
+            cls = _import_plugin(spec.cls, Path(study.path).resolve().parent)
         except (ImportError, AttributeError, ValueError) as exc:
             raise ConfigError(spec.source, "class", f"cannot import {spec.cls!r} ({exc})") from None
         if not (isinstance(cls, type) and issubclass(cls, Controller)):
@@ -128,6 +147,12 @@ def make_controller(spec: ControllerSpec, study: Study) -> Controller:
             study.path, "setpoint", f"controller {spec.name!r} is closed-loop and needs a [setpoint] table"
         )
     period = float(ctl.period_s)
+    if not (0 < period <= study.duration_s):
+        raise ConfigError(
+            spec.source,
+            "period_s",
+            f"controller period {period:g} s must be > 0 and at most the study's duration_s = {study.duration_s:g} s",
+        )
     n = round(period / study.dt_s)
     if n < 1 or abs(n * study.dt_s - period) > 1e-9 * max(1.0, period):
         raise ConfigError(
@@ -180,14 +205,17 @@ def simulate(
     cmds = np.empty(n_blocks)
     logs: dict[str, np.ndarray] = {}
     ctl.reset()
+    faults, last_cmd = 0, 0.0
     wall0 = time.perf_counter()
     next_report = 0.05
     for k in range(n_blocks):
         t = k * n * dt
         meas = measure(t, xa, y, env_true, sens, rng)
-        cmd = float(ctl.step(meas, study.setpoint))
-        if not math.isfinite(cmd):
-            cmd = 0.0
+        cmd = _finite_command(ctl.step(meas, study.setpoint))
+        if cmd is None:  # a fault: the actuator holds the last valid command
+            faults += 1
+            cmd = last_cmd
+        last_cmd = cmd
         cmds[k] = cmd
         for key, val in ctl.log().items():
             arr = logs.get(key)
@@ -200,7 +228,11 @@ def simulate(
         xa = X[:, -1].copy()
         y = yv.copy()
         if not np.all(np.isfinite(xa)):
-            raise SimulationError(f"simulation diverged at t = {t:.1f} s with controller {ctl.name!r}")
+            raise SimulationError(
+                f"{study.path}: the simulation left the model's range of validity (the state became "
+                f"non-finite) at t = {t:.1f} s with controller {ctl.name!r}; check the sea state ([waves]) "
+                "and the current against docs/model.md"
+            )
         if progress is not None and (k + 1) / n_blocks >= next_report and k + 1 < n_blocks:
             progress((k + 1) / n_blocks)
             next_report += 0.05
@@ -215,9 +247,42 @@ def simulate(
         columns=cols,
         solver=ctl.stats(),
         wall_s=wall,
-        messages=list(ctl.messages()),
+        messages=list(ctl.messages()) + _fault_messages(ctl.name, faults, n_blocks),
         change_times=tuple(sched),
+        faults=faults,
+        samples=n_blocks,
     )
+
+
+def _import_plugin(spec: str, study_dir: Path) -> type:
+    """Import ``module:Class`` with the study's folder and the working folder importable."""
+    extra = [str(study_dir), os.getcwd()]
+    added = [p for p in extra if p not in sys.path]
+    sys.path[:0] = added
+    try:
+        return load_class(spec)
+    finally:
+        for p in added:
+            if p in sys.path:
+                sys.path.remove(p)
+
+
+def _finite_command(value) -> float | None:
+    """The controller's command as a float, or None when it is not a finite number."""
+    try:
+        cmd = float(value)
+    except (TypeError, ValueError):
+        return None
+    return cmd if math.isfinite(cmd) else None
+
+
+def _fault_messages(name: str, faults: int, samples: int) -> list[str]:
+    if not faults:
+        return []
+    return [
+        f"{name}: {faults} of {samples} commands were not finite numbers; the actuator held the previous "
+        "command each time (a controller fault)"
+    ]
 
 
 def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:

@@ -11,7 +11,7 @@ from dataclasses import replace
 from ..analysis import analyse_study
 from ..errors import TrimError
 from ..output import analysis_plots as plots
-from ..output.folders import staged_dir
+from ..output.folders import check_out_dir, staged_dir
 from ..output.writers import clean_nan
 from ..runner import default_out
 from ..settings import find_study, load_study, shipped_file
@@ -62,6 +62,7 @@ def _time_domain_lag(study) -> float:
 
 def _run(args: argparse.Namespace, which: str, pid_name: str | None = None) -> int:
     study = load_study(find_study(args.study))
+    out = None if args.no_plots else check_out_dir(args.out or default_out("analysis"))
     try:
         A = analyse_study(study, pid=pid_name)
     except TrimError as exc:
@@ -69,8 +70,7 @@ def _run(args: argparse.Namespace, which: str, pid_name: str | None = None) -> i
         return 1
     data = A.as_dict()
     data["study"] = study.name
-    if not args.no_plots:
-        out = args.out or default_out("analysis")
+    if out is not None:
         with staged_dir(out) as tmp:
             names = []
             if which == "bode":

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from .. import __version__
-from ..errors import ConfigError, OutputError
+from ..errors import ConfigError, OutputError, SimulationError
 from . import analysis, run, validate
 
 
@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(["run", *(argv if argv is not None else sys.argv[1:])])
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, OutputError) as exc:
+    except (ConfigError, OutputError, SimulationError) as exc:
         print(f"wdr-control: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from ..output.tables import format_table
 from ..runner import run_study
@@ -12,7 +13,7 @@ from .common import add_command, logger, progress
 
 
 def add_parser(sub) -> None:
-    add_command(
+    r = add_command(
         sub,
         "run",
         cmd_run,
@@ -26,19 +27,33 @@ def add_parser(sub) -> None:
             "skip the PNG plots",
         ),
     )
+    r.add_argument(
+        "--no-plugins",
+        action="store_true",
+        help='refuse type = "python" controllers (a study file can otherwise run the Python code it names)',
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     study = load_study(find_study(args.study))
     log = logger(args.json)
-    metrics, out, _ = run_study(study, args.out, not args.no_plots, log=log, progress=progress)
+    metrics, out, _ = run_study(
+        study, args.out, not args.no_plots, log=log, progress=progress, allow_plugins=not args.no_plugins
+    )
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
         print()
         print(format_table(metrics))
+        for name, m in metrics["controllers"].items():
+            for w in m["warnings"]:
+                print(f"{'FAILED' if m['failed'] else 'warning'}: {name}: {w}")
         print(
             f"\nresults written to {out}/ (metrics.json, one CSV per controller"
             f"{', PNG plots' if not args.no_plots else ''})"
         )
+    failed = [n for n, m in metrics["controllers"].items() if m["failed"]]
+    if failed:
+        print(f"wdr-control: controller(s) failed: {', '.join(failed)} (see warnings in metrics.json)", file=sys.stderr)
+        return 1
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..output.folders import staged_dir
+from ..output.folders import check_out_dir, staged_dir
 from ..output.tables import format_rows
 from ..output.validation_plots import plot_validation
 from ..output.writers import clean_nan, write_json
@@ -33,8 +33,8 @@ def add_parser(sub) -> None:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     log = logger(args.json)
+    out = check_out_dir(args.out or default_out("validation"))  # refuse a bad folder before the work
     val = run_validation(log=log)
-    out = args.out or default_out("validation")
     report = clean_nan(val.report)
     with staged_dir(out) as tmp:
         write_json(tmp / "validation.json", report)

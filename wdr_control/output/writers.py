@@ -9,10 +9,11 @@ import numpy as np
 
 
 def write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
-    """One column per signal, a header row of the names (units in the names)."""
+    """One column per signal, a header row of the names (units in the names); values with
+    17 significant digits, so every float reads back exactly."""
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], float) for n in names])
-    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.6g")
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
 
 
 def write_json(path: Path, obj) -> None:

@@ -88,6 +88,9 @@ def resolve_named_file(ref: str, kind: str, referrer: str | Path | None = None, 
     for c in candidates:
         if c.is_file():
             return c.resolve()
+        if _is_path(ref) and c.exists():
+            what = "a folder" if c.is_dir() else "not a regular file (a device or a pipe?)"
+            raise ConfigError(referrer, key, f"'{ref}' is {what}, expected a .toml file")
     shipped = ", ".join(shipped_names(kind)) or "none"
     raise ConfigError(
         referrer,

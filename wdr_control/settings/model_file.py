@@ -84,9 +84,9 @@ def load_model_file(path: str | Path) -> ModelParams:
         if (
             not isinstance(val, list)
             or not val
-            or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in val)
+            or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in val)
         ):
-            raise th.error(key, "expected a non-empty array of numbers")
+            raise th.error(key, "expected a non-empty array of finite numbers")
         out = tuple(float(x) for x in val)
         if any(b <= a for a, b in zip(out, out[1:])):
             raise th.error(key, "values must be strictly increasing")
@@ -130,6 +130,6 @@ def load_model_file(path: str | Path) -> ModelParams:
 
 
 def _vec_plain(row, th: TableReader) -> tuple[float, ...]:
-    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or x < 0 for x in row):
-        raise th.error("table_n", "thrust values must be non-negative numbers (N)")
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not (0 <= x < math.inf) for x in row):
+        raise th.error("table_n", "thrust values must be finite non-negative numbers (N)")
     return tuple(float(x) for x in row)

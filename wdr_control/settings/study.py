@@ -19,7 +19,25 @@ from ..errors import ConfigError
 from ..model import ModelParams
 from .locate import resolve_named_file, shipped_file
 from .model_file import load_model_file
-from .toml_reader import TableReader, read_toml
+from .toml_reader import TableReader, check_name, read_toml
+
+#: Longest run accepted (s): about 116 days.
+MAX_DURATION_S = 1e7
+#: Smallest plant step accepted (s).
+MIN_DT_S = 1e-4
+#: Highest regular wave accepted (m): far beyond the taut-umbilical range of the model
+#: (docs/model.md); higher seas make the plant diverge.
+MAX_WAVE_HEIGHT_M = 1.0
+#: Breaking limit of the wave steepness H / length (Stokes/Michell: about 1/7).
+MAX_STEEPNESS = 1.0 / 7.0
+#: Memory a single run may ask for (bytes).
+MAX_RUN_BYTES = 2 * 2**30
+
+
+def run_memory_bytes(duration_s: float, dt_s: float, record_dt_s: float) -> float:
+    """Memory (bytes) a run allocates: the augmented trajectory (14 floats per plant step)
+    and the recorded columns (about 64 floats per record)."""
+    return 8.0 * (14 * (duration_s / dt_s + 1) + 64 * (duration_s / record_dt_s + 1))
 
 
 @dataclass(frozen=True)
@@ -107,11 +125,9 @@ def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
     if not isinstance(entry, dict):
         raise ConfigError(path, prefix, "expected a table [[controllers]]")
     study_keys = dict(entry)
-    name = study_keys.pop("name", None)
-    if not isinstance(name, str) or not name.strip():
-        raise ConfigError(path, f"{prefix}.name", "missing or not a string (each [[controllers]] needs a name)")
-    if any(c in name for c in "/\\") or name.startswith("."):
-        raise ConfigError(path, f"{prefix}.name", f"{name!r} must not contain path separators")
+    if "name" not in study_keys:
+        raise ConfigError(path, f"{prefix}.name", "missing (each [[controllers]] needs a name)")
+    name = check_name(study_keys.pop("name"), path, f"{prefix}.name")
     settings: dict[str, Any] = {}
     source = str(path)
     cfg = study_keys.pop("config", None)
@@ -161,23 +177,39 @@ def load_study(path: str | Path) -> Study:
     """Read and check a study file (see ``studies/default.toml``)."""
     path = Path(path)
     top = TableReader(read_toml(path), path)
-    name = top.string("name", path.stem)
+    name = check_name(top.raw("name", path.stem), path, "name")
     model_ref = top.string("model", "ocean_rambler")
     model_path = resolve_named_file(model_ref, "models", path, "model")
     model = load_model_file(model_path)
-    duration = top.number("duration_s", required=True, positive=True, unit="s")
-    dt = top.number("dt_s", 0.05, positive=True, max=1.0, unit="s")
+    duration = top.number("duration_s", required=True, positive=True, max=MAX_DURATION_S, unit="s")
+    dt = top.number("dt_s", 0.05, min=MIN_DT_S, max=1.0, unit="s")
     if dt > duration:
         raise top.error("dt_s", f"plant step {dt:g} s is longer than duration_s {duration:g} s")
-    record_dt = top.number("record_dt_s", 0.1, positive=True, unit="s")
+    record_dt = top.number("record_dt_s", 0.1, positive=True, max=duration, unit="s")
+    n_rec = round(record_dt / dt)
+    if n_rec < 1 or abs(n_rec * dt - record_dt) > 1e-9 * max(1.0, record_dt):
+        raise top.error("record_dt_s", f"{record_dt:g} s must be a whole multiple of the plant step dt_s = {dt:g} s")
+    need = run_memory_bytes(duration, dt, record_dt)
+    if need > MAX_RUN_BYTES:
+        raise top.error(
+            "duration_s",
+            f"a run of {duration:g} s at dt_s = {dt:g} s needs about {need / 2**30:.1f} GiB of memory "
+            f"(limit {MAX_RUN_BYTES / 2**30:.0f} GiB); shorten it or raise dt_s / record_dt_s",
+        )
 
     waves = None
     wr = top.table("waves")
     if wr is not None:
-        h = wr.number("height_m", required=True, nonnegative=True, max=5.0, unit="m")
-        lam = wr.number("length_m", required=True, positive=True, unit="m")
-        wd = wr.number("direction_deg", 0.0, unit="deg")
+        h = wr.number("height_m", required=True, nonnegative=True, max=MAX_WAVE_HEIGHT_M, unit="m")
+        lam = wr.number("length_m", required=True, min=1.0, max=500.0, unit="m")
+        wd = wr.number("direction_deg", 0.0, min=-3600.0, max=3600.0, unit="deg")
         wr.finish()
+        if h / lam > MAX_STEEPNESS:
+            raise wr.error(
+                "height_m",
+                f"wave steepness H/length = {h:g}/{lam:g} = {h / lam:.3f} exceeds the breaking limit "
+                f"{MAX_STEEPNESS:.3f} (1/7): no regular wave of that shape exists",
+            )
         waves = Waves(h, lam, math.radians(wd)) if h > 0 else None
 
     current = None

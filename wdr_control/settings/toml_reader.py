@@ -15,17 +15,55 @@ from typing import Any
 
 from ..errors import ConfigError
 
+#: Largest input file read (bytes): the toolkit's files are a few kB; a huge array is a mistake.
+MAX_FILE_BYTES = 1 << 20
+
+#: Longest name (bytes, UTF-8) of a study or controller (it becomes a file or folder name).
+MAX_NAME_BYTES = 255
+
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file, turning I/O and syntax problems into :class:`ConfigError`."""
+    """Parse a TOML file, turning I/O, size, encoding and syntax problems into one
+    :class:`ConfigError`."""
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise ConfigError(p, None, "file not found")
+    if p.is_dir():
+        raise ConfigError(p, None, "is a folder, expected a .toml file")
+    if not p.is_file():
+        raise ConfigError(p, None, "is not a regular file (a device or a pipe?), expected a .toml file")
     try:
-        with p.open("rb") as fh:
-            return tomllib.load(fh)
+        size = p.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ConfigError(p, None, f"is {size / 1e6:.1f} MB; input files are limited to {MAX_FILE_BYTES >> 10} kB")
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(p, None, f"cannot be read ({exc.strerror or exc})") from None
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raise ConfigError(p, None, "starts with a UTF-8 byte-order mark; save it as UTF-8 without BOM")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(p, None, f"is not UTF-8 text (byte {exc.start}); a TOML file must be UTF-8") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(p, None, f"not valid TOML ({exc})") from None
+
+
+def check_name(value: Any, path: str | Path | None, key: str) -> str:
+    """A study or controller name, used as a file or folder name: a non-empty string of at
+    most :data:`MAX_NAME_BYTES` bytes with no path separator, no NUL, not ``.`` or ``..`` and
+    not starting with a dot."""
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(path, key, f"expected a non-empty name, got {value!r}")
+    if any(c in value for c in "/\\\0") or value.startswith(".") or value in (".", ".."):
+        raise ConfigError(path, key, f"{value!r} must not contain path separators or NUL, nor start with '.'")
+    if len(value.encode("utf-8")) > MAX_NAME_BYTES:
+        raise ConfigError(path, key, f"name is {len(value.encode())} bytes; at most {MAX_NAME_BYTES}")
+    if any(ord(c) < 32 for c in value):
+        raise ConfigError(path, key, f"{value!r} must not contain control characters")
+    return value
 
 
 class TableReader:

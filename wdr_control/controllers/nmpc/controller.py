@@ -50,7 +50,7 @@ class NMPC(Controller):
     def __init__(self, name: str, settings: dict, context: ControlContext):
         super().__init__(name, settings, context)
         r = TableReader(settings or {}, context.source)
-        self.period_s = r.number("period_s", 1.0, positive=True, unit="s")
+        self.period_s = r.number("period_s", 1.0, positive=True, max=10.0, unit="s")
         self.N = r.integer("horizon_steps", 40, min=1, max=500)
         self.substeps = r.integer("substeps", 2, min=1, max=50)
         self.solver = r.string("solver", "rti", choices=SOLVERS)
@@ -145,7 +145,11 @@ class NMPC(Controller):
         t0 = time.perf_counter()
         try:
             w, ok, why = self.qp_solver.solve(w0, p, iters)
-        except Exception as exc:  # never crash the loop
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # a solver error is a failed sample, never a crash of the loop
+            if "KeyboardInterrupt" in str(exc) or "interrupted" in str(exc).lower():
+                raise KeyboardInterrupt from exc  # CasADi wraps Ctrl-C in a RuntimeError
             w, ok, why = w0, False, f"exception {type(exc).__name__}: {exc}"
         ms = (time.perf_counter() - t0) * 1e3
         if not self._first:

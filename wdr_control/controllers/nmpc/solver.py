@@ -50,8 +50,10 @@ class RTISolver:
             sol = self.qp(h=self.H, g=g, a=A, lba=ms.lbg - gval, uba=ms.ubg - gval, lbx=ms.lbw - w, ubx=ms.ubw - w)
             st = self.qp.stats()
             dw = np.array(sol["x"]).ravel()
-            if not st.get("success", False) or not np.all(np.isfinite(dw)):
-                return w, False, f"QP {st.get('return_status', 'failed')}"
+            if not st.get("success", False):
+                return w, False, f"QP failed ({st.get('return_status', 'no status')})"
+            if not np.all(np.isfinite(dw)):
+                return w, False, "QP returned a non-finite step"
             w = w + dw
             if np.max(np.abs(dw)) < 1e-8:
                 break
@@ -87,7 +89,9 @@ class IpoptSolver:
         sol = self.nlp(**args)
         st = self.nlp.stats()
         wn = np.array(sol["x"]).ravel()
-        if not st.get("success", False) or not np.all(np.isfinite(wn)):
-            return w, False, f"IPOPT {st.get('return_status', 'failed')}"
+        if not st.get("success", False):
+            return w, False, f"IPOPT failed ({st.get('return_status', 'no status')})"
+        if not np.all(np.isfinite(wn)):
+            return w, False, "IPOPT returned a non-finite solution"
         self.lam_g = np.array(sol["lam_g"]).ravel()
         return wn, True, ""
