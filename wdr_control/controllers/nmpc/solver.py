@@ -18,6 +18,16 @@ from ...numerics.compile_cache import compile_function
 from .transcription import MultipleShooting
 
 
+def failure_reason(solver: str, stats: dict, x: np.ndarray) -> str:
+    """Why a solver result cannot be used ("" when it can): the solver's own status when it
+    reports failure, else a non-finite result."""
+    if not stats.get("success", False):
+        return f"{solver} failed ({stats.get('return_status', 'no status')})"
+    if not np.all(np.isfinite(x)):
+        return f"{solver} returned a non-finite result"
+    return ""
+
+
 class RTISolver:
     """Gauss-Newton SQP steps with ``qrqp`` (see the module docstring)."""
 
@@ -48,12 +58,10 @@ class RTISolver:
             if not (np.all(np.isfinite(gval)) and np.all(np.isfinite(A.nonzeros()))):
                 return w, False, "prediction model not finite at the linearisation point"
             sol = self.qp(h=self.H, g=g, a=A, lba=ms.lbg - gval, uba=ms.ubg - gval, lbx=ms.lbw - w, ubx=ms.ubw - w)
-            st = self.qp.stats()
             dw = np.array(sol["x"]).ravel()
-            if not st.get("success", False):
-                return w, False, f"QP failed ({st.get('return_status', 'no status')})"
-            if not np.all(np.isfinite(dw)):
-                return w, False, "QP returned a non-finite step"
+            why = failure_reason("QP", self.qp.stats(), dw)
+            if why:
+                return w, False, why
             w = w + dw
             if np.max(np.abs(dw)) < 1e-8:
                 break
@@ -87,11 +95,9 @@ class IpoptSolver:
         if self.lam_g is not None:
             args["lam_g0"] = self.lam_g
         sol = self.nlp(**args)
-        st = self.nlp.stats()
         wn = np.array(sol["x"]).ravel()
-        if not st.get("success", False):
-            return w, False, f"IPOPT failed ({st.get('return_status', 'no status')})"
-        if not np.all(np.isfinite(wn)):
-            return w, False, "IPOPT returned a non-finite solution"
+        why = failure_reason("IPOPT", self.nlp.stats(), wn)
+        if why:
+            return w, False, why
         self.lam_g = np.array(sol["lam_g"]).ravel()
         return wn, True, ""
