@@ -7,6 +7,10 @@
   last step (0 if none)
 - steady_error_deg: mean error (set point - heading) over the last 100 s
 - oscillation_pp_deg: max - min error over the last 100 s
+
+Pass/fail against a study's or sweep's ``[criteria]`` (:class:`~wdr_control.settings.Criteria`,
+the same for every controller) is :func:`judge`; :func:`lost_control` is the flag of a run
+whose heading is far off for long (docs/sweep.md).
 """
 
 from __future__ import annotations
@@ -54,6 +58,97 @@ def heading_metrics(
         "steady_error_deg": float(np.mean(err[tail])),
         "oscillation_pp_deg": float(np.max(err[tail]) - np.min(err[tail])),
     }
+
+
+def lost_control(
+    t,
+    psi_deg,
+    setpoint_deg,
+    change_times=(0.0,),
+    error_deg: float = 20.0,
+    duration_s: float = 60.0,
+    grace_s: float = 120.0,
+) -> bool:
+    """True when the heading error exceeds ``error_deg`` without a break for more than
+    ``duration_s``, counting only times at least ``grace_s`` after the most recent set-point
+    change (a large error while a fresh turn is under way is not a loss of control).
+
+    Parameters
+    ----------
+    t : array (s)
+    psi_deg, setpoint_deg : arrays (deg)
+        Controlled heading and its set point.
+    change_times : sequence of float (s)
+        Set-point change times (the first is the start).
+    """
+    t = np.asarray(t, float)
+    err = np.abs(wrap_deg(np.asarray(setpoint_deg) - np.asarray(psi_deg)))
+    ch = np.sort(np.asarray(list(change_times) or [0.0], float))
+    last = ch[np.clip(np.searchsorted(ch, t + 1e-9, side="right") - 1, 0, None)]
+    bad = (err > error_deg) & (t >= last + grace_s)
+    if not np.any(bad):
+        return False
+    # longest run of consecutive bad samples, in seconds
+    edges = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0] - 1
+    return bool(np.max(t[ends] - t[starts]) > duration_s)
+
+
+def judge(entry: dict, criteria, lost: bool = False) -> dict:
+    """Pass/fail of one controller's metrics against the criteria.
+
+    Parameters
+    ----------
+    entry : dict
+        A ``metrics.json`` controller entry (:func:`result_metrics`); the controlled body's
+        heading metrics (``entry["target"]``) are judged.
+    criteria : Criteria
+        ``[criteria]`` of the study or sweep.
+    lost : bool
+        The :func:`lost_control` flag of the run.
+
+    Returns
+    -------
+    dict
+        ``{criterion: bool, ..., "lost_control": bool, "pass": bool}``; ``pass`` is every
+        criterion met and control not lost.  A missing metric (never settled, diverged) fails.
+    """
+    h = entry.get(entry.get("target") or "float") or {}
+
+    def ok(v, limit, absolute=False):
+        return v is not None and np.isfinite(v) and (abs(v) if absolute else v) <= limit
+
+    s = entry.get("solver") or {}
+    solves, fails = s.get("solves") or 0, s.get("failures") or 0
+    frac = fails / solves if solves else 0.0
+    out = {
+        "settling_time_s": ok(h.get("settling_time_s"), criteria.settling_time_s),
+        "overshoot_deg": ok(h.get("overshoot_deg"), criteria.overshoot_deg),
+        "steady_error_deg": ok(h.get("steady_error_deg"), criteria.steady_error_deg, absolute=True),
+        "oscillation_pp_deg": ok(h.get("oscillation_pp_deg"), criteria.oscillation_pp_deg),
+        "max_failure_fraction": bool(frac <= criteria.max_failure_fraction) and not entry.get("diverged", False),
+    }
+    out = {k: bool(v) for k, v in out.items()}
+    out["lost_control"] = bool(lost)
+    out["pass"] = all(out[k] for k in criteria.NAMES) and not lost
+    return out
+
+
+def result_lost_control(res, criteria) -> bool:
+    """:func:`lost_control` of a SimResult's controlled heading (open loop: False)."""
+    if res.target is None:
+        return False
+    c = res.columns
+    col = "psi_float_deg" if res.target == "float" else "psi_glider_deg"
+    return lost_control(
+        c["t_s"],
+        c[col],
+        c["setpoint_deg"],
+        res.change_times or (0.0,),
+        criteria.lost_control_error_deg,
+        criteria.lost_control_duration_s,
+        criteria.lost_control_grace_s,
+    )
 
 
 def rudder_metrics(t, rudder_deg) -> dict:

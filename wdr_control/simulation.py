@@ -19,7 +19,7 @@ import numpy as np
 from .controllers.base import ControlContext, Controller
 from .controllers.registry import CONTROLLER_TYPES, load_class
 from .errors import ConfigError, SimulationError
-from .model import IX, OUT_IX, make_env
+from .model import IX, OUT_IX, ModelParams, make_env
 from .plant import Plant, measure
 from .settings.study import ControllerSpec, Study
 
@@ -68,10 +68,10 @@ def initial_state(study: Study) -> np.ndarray:
     return x0
 
 
-def study_envs(study: Study) -> tuple[np.ndarray, np.ndarray]:
-    """(true environment, nominal environment without current)."""
-    P = study.model
-    return make_env(P, study.waves, study.current), make_env(P, study.waves, None)
+def study_envs(study: Study, design: ModelParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(true environment of the plant, nominal environment without current as the
+    controllers' design model ``design`` (default: the study's ``model``) sees it)."""
+    return make_env(study.plant_model, study.waves, study.current), make_env(design or study.model, study.waves, None)
 
 
 def make_controller(spec: ControllerSpec, study: Study) -> Controller:
@@ -82,7 +82,9 @@ def make_controller(spec: ControllerSpec, study: Study) -> Controller:
     spec : ControllerSpec
         The entry (type, merged settings, source file).
     study : Study
-        The study it runs in (its design model, plant step, set point).
+        The study it runs in (plant step, set point).  The controller is designed on the
+        entry's own ``model`` if it names one, else on the study's ``model`` -- never on the
+        ``[plant]`` vehicle it will steer.
 
     Returns
     -------
@@ -93,9 +95,10 @@ def make_controller(spec: ControllerSpec, study: Study) -> Controller:
     ConfigError
         Naming the settings file and key of a bad setting, type or class.
     """
-    env_true, env_nom = study_envs(study)
+    design = spec.model or study.model
+    env_true, env_nom = study_envs(study, design)
     ctx = ControlContext(
-        params=study.model,
+        params=design,
         dt_s=study.dt_s,
         duration_s=study.duration_s,
         env_nominal=env_nom,
@@ -146,7 +149,8 @@ def simulate(
     Parameters
     ----------
     study : Study
-        The scenario (vehicle, waves, current, initial state, set point, sensors; SI/rad).
+        The scenario (true vehicle ``plant_model``, waves, current, initial state, set point,
+        sensors; SI/rad).
     spec : ControllerSpec or Controller
         A ``[[controllers]]`` entry of the study, or a controller built for it.
     progress : callable, optional
@@ -164,7 +168,7 @@ def simulate(
         When the state diverges.
     """
     ctl = spec if isinstance(spec, Controller) else make_controller(spec, study)
-    P, dt = study.model, study.dt_s
+    P, dt = study.plant_model, study.dt_s
     plant = Plant.get(P, "resolved", dt)
     env_true, _ = study_envs(study)
     n = max(1, round(ctl.period_s / dt))

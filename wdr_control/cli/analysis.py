@@ -56,7 +56,9 @@ def add_parsers(sub) -> None:
 def _time_domain_lag(study) -> float:
     """Float lag measured on the nonlinear model (the validation's steering case, with the
     study's vehicle), for comparison on the Bode figure."""
-    st = replace(load_study(shipped_file("studies", "paper_steering")), model=study.model)
+    st = replace(
+        load_study(shipped_file("studies", "paper_steering")), model=study.model, plant_model=study.plant_model
+    )
     return steering_of(st)[0]["float_lag_s"]
 
 

@@ -6,6 +6,7 @@ from .locate import resolve_named_file, shipped_dir, shipped_file, shipped_names
 from .model_file import load_model_file
 from .study import (
     ControllerSpec,
+    Criteria,
     Current,
     Initial,
     Sensors,
@@ -15,6 +16,7 @@ from .study import (
     default_study_path,
     find_study,
     load_study,
+    read_criteria,
 )
 from .toml_reader import TableReader, read_toml
 
@@ -30,6 +32,8 @@ __all__ = [
     "Sensors",
     "Setpoint",
     "ControllerSpec",
+    "Criteria",
+    "read_criteria",
     "TableReader",
     "read_toml",
     "resolve_named_file",

@@ -7,9 +7,13 @@ Table 1 of the paper under ``[vehicle]``, the hydrodynamic closure under ``[adde
 
 from __future__ import annotations
 
+import copy
 import math
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
+from ..errors import ConfigError
 from ..model.params import BodyHydro, ModelParams
 from .toml_reader import TableReader, read_toml
 
@@ -33,10 +37,87 @@ def _body(r: TableReader | None) -> BodyHydro:
     return b
 
 
-def load_model_file(path: str | Path) -> ModelParams:
-    """Read and check a vehicle file; raises :class:`ConfigError` naming file and key."""
+def apply_overrides(
+    data: dict[str, Any],
+    scale: Mapping[str, Any] | None = None,
+    set: Mapping[str, Any] | None = None,
+    source: str | Path | None = None,
+    prefix: str = "plant",
+    model_path: str | Path | None = None,
+) -> dict[str, Any]:
+    """A copy of a parsed model file with ``[plant.scale]`` factors and ``[plant.set]`` values
+    applied to its dotted keys (``"hydro.float.surge_quadratic_nsspmm"``).
+
+    A scaled key must hold a number in the model file; a set key must be a number and either
+    exist in the file or be a key the model reader knows (checked when the file is read).
+    Mistakes raise :class:`ConfigError` naming ``source`` (the study file) and the key
+    ``plant.scale."<dotted key>"``.
+    """
+    out = copy.deepcopy(data)
+    where = f"model file {model_path}" if model_path else "the model file"
+    for table, values in (("scale", scale or {}), ("set", set or {})):
+        for dotted, value in values.items():
+            key = f'{prefix}.{table}."{dotted}"'
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+                raise ConfigError(source, key, f"expected a finite number, got {value!r}")
+            if table == "scale" and value <= 0:
+                raise ConfigError(source, key, f"a scale factor must be > 0, got {value!r}")
+            parts = dotted.split(".")
+            node: Any = out
+            for part in parts[:-1]:
+                if not isinstance(node, dict) or not isinstance(node.get(part), dict):
+                    raise ConfigError(source, key, f"unknown key: {where} has no table [{part}] on this path")
+                node = node[part]
+            leaf = parts[-1]
+            cur = node.get(leaf) if isinstance(node, dict) else None
+            if table == "scale":
+                if cur is None:
+                    raise ConfigError(source, key, f"unknown key: {where} has no value {dotted!r} to scale")
+                if isinstance(cur, bool) or not isinstance(cur, (int, float)):
+                    raise ConfigError(source, key, f"{dotted!r} is not a number in {where} ({cur!r})")
+                node[leaf] = float(cur) * float(value)
+            else:
+                if cur is not None and (isinstance(cur, bool) or not isinstance(cur, (int, float))):
+                    raise ConfigError(source, key, f"{dotted!r} is not a number in {where} ({cur!r})")
+                node[leaf] = float(value)
+    return out
+
+
+def load_model_file(
+    path: str | Path,
+    scale: Mapping[str, Any] | None = None,
+    set: Mapping[str, Any] | None = None,
+    source: str | Path | None = None,
+) -> ModelParams:
+    """Read and check a vehicle file; raises :class:`ConfigError` naming file and key.
+
+    Parameters
+    ----------
+    path : path
+        The model file.
+    scale, set : mapping, optional
+        ``[plant.scale]`` factors and ``[plant.set]`` values on dotted keys of the file
+        (:func:`apply_overrides`), applied before the file's checks, so bounds still hold.
+    source : path, optional
+        The study file that gave ``scale``/``set`` (for error messages).
+    """
     path = Path(path)
-    top = TableReader(read_toml(path), path)
+    data = read_toml(path)
+    if scale or set:
+        data = apply_overrides(data, scale, set, source, model_path=path)
+        try:
+            return _load_model(data, path)
+        except ConfigError as exc:
+            # a set key the reader does not know, or a value out of bounds: name the study key too
+            for table, values in (("scale", scale or {}), ("set", set or {})):
+                if exc.key in values:
+                    raise ConfigError(source, f'plant.{table}."{exc.key}"', f"{exc.message} (in {path})") from None
+            raise
+    return _load_model(data, path)
+
+
+def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
+    top = TableReader(data, path)
     name = top.string("name", path.stem)
     v = top.table("vehicle", required=True)
     pos = dict(positive=True)

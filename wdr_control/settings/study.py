@@ -84,6 +84,45 @@ class ControllerSpec:
     settings: dict[str, Any]  # merged settings (controller file, then study overrides)
     source: str  # file the settings come from (for error messages)
     cls: str | None = None  # "module:Class" for type = "python"
+    model: ModelParams | None = None  # the entry's own design model (None: the study's ``model``)
+
+
+@dataclass(frozen=True)
+class Criteria:
+    """Pass/fail criteria of a closed-loop run (``[criteria]`` of a study or sweep file), the
+    same for every controller; judged by :func:`wdr_control.metrics.judge` on the controlled
+    heading after the last set-point change.  Defaults are the paper scenario's criteria."""
+
+    settling_time_s: float = 90.0  #: settles into +-2 deg within this time of the last change
+    overshoot_deg: float = 3.0  #: overshoot beyond the last set point
+    steady_error_deg: float = 0.5  #: |mean error| over the last 100 s
+    oscillation_pp_deg: float = 2.0  #: peak-to-peak error over the last 100 s
+    max_failure_fraction: float = 0.01  #: solver failures / solves (controllers with a solver)
+    lost_control_error_deg: float = 20.0  #: lost control: |error| above this ...
+    lost_control_duration_s: float = 60.0  #: ... for longer than this ...
+    lost_control_grace_s: float = 120.0  #: ... once this long after a set-point change has passed
+
+    #: the criteria that give a column each (``lost_control`` is reported separately)
+    NAMES = ("settling_time_s", "overshoot_deg", "steady_error_deg", "oscillation_pp_deg", "max_failure_fraction")
+
+
+def read_criteria(r: TableReader | None) -> Criteria:
+    """The ``[criteria]`` table (every key optional; see :class:`Criteria` for the defaults)."""
+    if r is None:
+        return Criteria()
+    d = Criteria()
+    c = Criteria(
+        settling_time_s=r.number("settling_time_s", d.settling_time_s, positive=True, unit="s"),
+        overshoot_deg=r.number("overshoot_deg", d.overshoot_deg, nonnegative=True, unit="deg"),
+        steady_error_deg=r.number("steady_error_deg", d.steady_error_deg, nonnegative=True, unit="deg"),
+        oscillation_pp_deg=r.number("oscillation_pp_deg", d.oscillation_pp_deg, nonnegative=True, unit="deg"),
+        max_failure_fraction=r.number("max_failure_fraction", d.max_failure_fraction, min=0.0, max=1.0),
+        lost_control_error_deg=r.number("lost_control_error_deg", d.lost_control_error_deg, positive=True, unit="deg"),
+        lost_control_duration_s=r.number("lost_control_duration_s", d.lost_control_duration_s, positive=True, unit="s"),
+        lost_control_grace_s=r.number("lost_control_grace_s", d.lost_control_grace_s, nonnegative=True, unit="s"),
+    )
+    r.finish()
+    return c
 
 
 @dataclass(frozen=True)
@@ -100,6 +139,13 @@ class Study:
     controllers: tuple[ControllerSpec, ...]
     sensors: Sensors | None = None
     record_dt_s: float = 0.1
+    #: the true vehicle the plant simulates (``[plant]``); ``model`` is the controllers' design model
+    plant_model: ModelParams | None = None
+    criteria: Criteria = Criteria()
+
+    def __post_init__(self):
+        if self.plant_model is None:
+            object.__setattr__(self, "plant_model", self.model)
 
 
 def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
@@ -114,6 +160,12 @@ def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
         raise ConfigError(path, f"{prefix}.name", f"{name!r} must not contain path separators")
     settings: dict[str, Any] = {}
     source = str(path)
+    own_model = None
+    model_ref = study_keys.pop("model", None)
+    if model_ref is not None:
+        if not isinstance(model_ref, str):
+            raise ConfigError(path, f"{prefix}.model", "expected a model file name or path")
+        own_model = load_model_file(resolve_named_file(model_ref, "models", path, f"{prefix}.model"))
     cfg = study_keys.pop("config", None)
     if cfg is not None:
         if not isinstance(cfg, str):
@@ -138,7 +190,36 @@ def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
         cls = settings.pop("class", None)
         if not isinstance(cls, str) or ":" not in cls:
             raise ConfigError(source, "class", 'type = "python" needs class = "module:Class"')
-    return ControllerSpec(name=name, type=ctype, settings=settings, source=source, cls=cls)
+    return ControllerSpec(name=name, type=ctype, settings=settings, source=source, cls=cls, model=own_model)
+
+
+def _plant_model(top: TableReader, path: Path, model_ref: str, model: ModelParams) -> ModelParams:
+    """The ``[plant]`` table: the true vehicle (default: the study's model, unchanged)."""
+    pr = top.table("plant")
+    if pr is None:
+        return model
+    ref = pr.string("model", model_ref)
+    scale = pr.table("scale")
+    setv = pr.table("set")
+    pr.finish()
+    if ref == model_ref and scale is None and setv is None:
+        return model
+    mpath = resolve_named_file(ref, "models", path, "plant.model")
+    return load_model_file(
+        mpath, scale=_flat(scale.data) if scale else None, set=_flat(setv.data) if setv else None, source=path
+    )
+
+
+def _flat(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Dotted keys of a table: quoted ``"a.b" = 1`` and nested ``[plant.scale.a] b = 1`` alike."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}.{k}" if prefix else k
+        if isinstance(v, dict):
+            out.update(_flat(v, key))
+        else:
+            out[key] = v
+    return out
 
 
 def _setpoint(r: TableReader | None) -> Setpoint | None:
@@ -165,6 +246,7 @@ def load_study(path: str | Path) -> Study:
     model_ref = top.string("model", "ocean_rambler")
     model_path = resolve_named_file(model_ref, "models", path, "model")
     model = load_model_file(model_path)
+    plant_model = _plant_model(top, path, model_ref, model)
     duration = top.number("duration_s", required=True, positive=True, unit="s")
     dt = top.number("dt_s", 0.05, positive=True, max=1.0, unit="s")
     if dt > duration:
@@ -220,11 +302,13 @@ def load_study(path: str | Path) -> Study:
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise top.error("controllers", f"controller names must be unique, {sorted(dup)[0]!r} repeats")
+    criteria = read_criteria(top.table("criteria"))
     top.finish()
     # fmt: off
     return Study(
         name=name, path=str(path), model=model, duration_s=duration, dt_s=dt, waves=waves, current=current,
-        initial=initial, setpoint=setpoint, controllers=specs, sensors=sensors, record_dt_s=record_dt
+        initial=initial, setpoint=setpoint, controllers=specs, sensors=sensors, record_dt_s=record_dt,
+        plant_model=plant_model, criteria=criteria,
     )
     # fmt: on
 
