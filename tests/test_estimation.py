@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wdr_control.controllers.base import Measurement
-from wdr_control.estimation import CurrentEKF, OracleEstimator, PredictionModel
+from wdr_control.estimation import CurrentEKF, EKFSettings, OracleEstimator, PredictionModel
 from wdr_control.estimation.prediction import reduce_state
 from wdr_control.model import make_env
 
@@ -38,7 +38,7 @@ def _truth_run(pred, current, cmd, seconds, Ts=1.0, noise=None, seed=0):
     dl = 0.0
     out = []
     for k in range(int(seconds / Ts)):
-        y = np.array(pred.h(xr, dl, current)).ravel()
+        y = np.array(pred.h(xr, dl, current, pred.env_nominal)).ravel()
         if noise is not None:
             y = y + rng.normal(0, noise)
         full = np.zeros(12)
@@ -62,10 +62,9 @@ def test_ekf_recovers_current(pred, current):
 
 
 def test_ekf_with_noisy_sensors(pred):
-    sensors = SimpleNamespace(
-        heading_std_rad=math.radians(0.5), yaw_rate_std_rads=math.radians(0.2), gps_velocity_std_mps=0.02
-    )
-    ekf = CurrentEKF(pred, 1.0, sensors)
+    # the filter's noise is the controller's assumption (EKFSettings), not the study's sensors
+    assumed = EKFSettings(heading_std=math.radians(0.5), yaw_rate_std=math.radians(0.2), gps_velocity_std=0.02)
+    ekf = CurrentEKF(pred, 1.0, assumed)
     noise = np.array([math.radians(0.5)] * 2 + [math.radians(0.2)] * 2 + [0.02] * 2)
     run = _truth_run(pred, np.array([0.0, 0.1]), 0.0, 400.0, noise=noise)
     ekf.reset(run[0][0])

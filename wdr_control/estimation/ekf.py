@@ -9,7 +9,14 @@ actuator (the rudder moves from its measured angle toward the command at the max
 rate); the current and the rudder offset are random walks.  Measurement update with
 ``y = [psi_F, psi_G, r_F, r_G, float_vn, float_ve]`` (compasses, gyros, float GPS
 velocity).  Discrete covariance propagation ``P+ = F P F' + Q Ts`` with ``F`` the exact
-Jacobian of the discretised model (CasADi, compiled to C).
+Jacobian of the discretised model (CasADi, compiled to C).  The environment (waves, mean
+thrust) is a runtime input of the compiled functions (one build for every sea state).
+
+The filter knows only what a controller on a real WDR knows: it starts from the first
+measurement (headings, yaw rates; surge from the GPS speed; the other states zero) and its
+measurement noise is the controller's assumption about its sensors
+(:class:`EKFSettings`: ``heading_std``, ``yaw_rate_std``, ``gps_velocity_std``), never the
+simulation's true initial state or the study's ``[sensors]`` noise.
 """
 
 from __future__ import annotations
@@ -42,9 +49,11 @@ class Estimate:
 class EKFSettings:
     """Process and measurement noise (standard deviations; SI, rad).
 
-    Process noise is per sqrt(second) (random-walk intensity); measurement floors are the
-    smallest standard deviations used even for noise-free sensors (they also cover the
-    wave-frequency motion that the averaged model does not predict)."""
+    Process noise is per sqrt(second) (random-walk intensity).  ``heading_std``,
+    ``yaw_rate_std``, ``gps_velocity_std`` are the sensor noise the filter assumes (defaults:
+    a typical WDR compass 0.5 deg, gyro 0.2 deg/s, GPS velocity 0.02 m/s, as in the README);
+    the floors are the smallest standard deviations used (they also cover the wave-frequency
+    motion that the averaged model does not predict)."""
 
     q_attitude: float = 1e-3  # rad/sqrt(s), phi and theta
     q_heading: float = 1e-3  # rad/sqrt(s)
@@ -55,6 +64,9 @@ class EKFSettings:
     heading_std_floor: float = math.radians(0.2)  # rad
     yaw_rate_std_floor: float = math.radians(0.1)  # rad/s
     gps_std_floor: float = 0.03  # m/s
+    heading_std: float = math.radians(0.5)  # rad, assumed compass noise
+    yaw_rate_std: float = math.radians(0.2)  # rad/s, assumed gyro noise
+    gps_velocity_std: float = 0.02  # m/s, assumed GPS velocity noise
     initial_current_std: float = 0.2  # m/s
     initial_rudder_bias_std: float = math.radians(3.0)
     estimate_rudder_bias: bool = True
@@ -71,44 +83,41 @@ class CurrentEKF:
         self,
         pred: PredictionModel,
         period_s: float,
-        sensors=None,
         settings: EKFSettings | None = None,
         substeps: int = 4,
-        x0=None,
         compile: bool = True,
     ):
         self.pred = pred
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
-        self.x0 = None if x0 is None else reduce_state(x0)
+        self.env = np.asarray(pred.env_nominal, float)
         # one actuator sub-step as an SX function; the period is an MX chain of calls to it
         # (small generated code), its Jacobian by AD through those calls
         h = self.Ts / substeps
-        zs, ds, cs = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd")
-        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], zs[IB], h, 1)
-        sub = ca.Function("ekf_substep", [zs, ds, cs], [ca.vertcat(xs1, zs[10:]), ds1])
+        zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
+        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], zs[IB], h, 1, es)
+        sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
         z = ca.MX.sym("z", NZ)
         d = ca.MX.sym("delta")
         cmd = ca.MX.sym("cmd")
+        e = ca.MX.sym("env", len(self.env))
         zk, dk = z, d
         for _ in range(substeps):
-            zk, dk = sub(zk, dk, cmd)
+            zk, dk = sub(zk, dk, cmd, e)
         F = ca.jacobian(zk, z)
-        fn = ca.Function("ekf_predict", [z, d, cmd], [zk, F])
-        zh, dh = ca.SX.sym("z", NZ), ca.SX.sym("delta")
-        y = pred.h(zh[:10], dh + zh[IB], zh[IC])
+        fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
+        zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
+        y = pred.h(zh[:10], dh + zh[IB], zh[IC], eh)
         H = ca.jacobian(y, zh)
-        hn = ca.Function("ekf_meas", [zh, dh], [y, H])
+        hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
         self._predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
         self._meas = compile_function(hn) if compile else hn
-        hs = getattr(sensors, "heading_std_rad", 0.0) or 0.0
-        rs = getattr(sensors, "yaw_rate_std_rads", 0.0) or 0.0
-        gs = getattr(sensors, "gps_velocity_std_mps", 0.0) or 0.0
+        s = self.s
         sd = (
-            [max(hs, self.s.heading_std_floor)] * 2
-            + [max(rs, self.s.yaw_rate_std_floor)] * 2
-            + [max(gs, self.s.gps_std_floor)] * 2
+            [max(s.heading_std, s.heading_std_floor)] * 2
+            + [max(s.yaw_rate_std, s.yaw_rate_std_floor)] * 2
+            + [max(s.gps_velocity_std, s.gps_std_floor)] * 2
         )
         self.R = np.diag(np.square(sd))
         self.z = np.zeros(NZ)
@@ -137,14 +146,11 @@ class CurrentEKF:
         return q
 
     def reset(self, meas) -> None:
-        """Initialise from the model's initial state (if given) and the first measurement."""
+        """Initialise from the first measurement alone (headings, yaw rates, GPS speed)."""
         z = np.zeros(NZ)
-        if self.x0 is not None:
-            z[:10] = self.x0
         z[RIX["psi_F"]], z[RIX["psi_G"]] = meas.psi_float, meas.psi_glider
         z[RIX["r_F"]], z[RIX["r_G"]] = meas.r_float, meas.r_glider
-        if self.x0 is None or abs(z[RIX["u"]]) < 1e-6:
-            z[RIX["u"]] = math.hypot(meas.float_vn, meas.float_ve)
+        z[RIX["u"]] = math.hypot(meas.float_vn, meas.float_ve)
         self.z = z
         p0 = np.array(
             [
@@ -169,7 +175,7 @@ class CurrentEKF:
 
     def _update(self, meas) -> None:
         y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider, meas.float_vn, meas.float_ve])
-        yh, H = self._meas(self.z, meas.rudder)
+        yh, H = self._meas(self.z, meas.rudder, self.env)
         yh, H = np.array(yh).ravel(), np.array(H)
         S = H @ self.P @ H.T + self.R
         K = np.linalg.solve(S, H @ self.P).T
@@ -180,7 +186,7 @@ class CurrentEKF:
 
     def step(self, meas, cmd_prev: float) -> Estimate:
         """Predict from the previous sample with the command sent then, update with ``meas``."""
-        zn, F = self._predict(self.z, self._delta_prev, cmd_prev)
+        zn, F = self._predict(self.z, self._delta_prev, cmd_prev, self.env)
         F = np.array(F)
         self.z, self.P = np.array(zn).ravel(), F @ self.P @ F.T + self._Qd
         self._update(meas)
@@ -219,14 +225,12 @@ def make_estimator(
     kind: str,
     pred: PredictionModel,
     period_s: float,
-    sensors=None,
     settings: EKFSettings | None = None,
-    x0=None,
     compile: bool = True,
 ):
     """``"ekf"`` -> :class:`CurrentEKF`, ``"oracle"`` -> :class:`OracleEstimator`."""
     if kind == "ekf":
-        return CurrentEKF(pred, period_s, sensors, settings, x0=x0, compile=compile)
+        return CurrentEKF(pred, period_s, settings, compile=compile)
     if kind == "oracle":
         return OracleEstimator()
     raise ValueError(f"unknown estimator {kind!r} (expected 'ekf' or 'oracle')")

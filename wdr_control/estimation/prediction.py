@@ -9,6 +9,9 @@ dynamics, so it is dropped: reduced state (SI, rad)::
 The rudder seen by the model is ``delta + b`` with ``b`` an input (offset) disturbance (rad).
 The current (m/s, flowing toward) enters as ``c = [c_north, c_east]``; the model's
 environment vector is rebuilt from it (speed = |c|, direction = atan2(c_east, c_north)).
+The rest of the environment (waves, mean thrust: ``env``, ENV_NAMES) is a runtime input of
+every function too, so compiled predictions serve every sea state (its current entries are
+ignored); it defaults to the ``env_nominal`` the model was made with.
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ class PredictionModel:
         xr = ca.SX.sym("xr", self.nx)
         d = ca.SX.sym("delta")
         c = ca.SX.sym("c", 2)
+        e = ca.SX.sym("env", len(ENV_NAMES))
         cs = _min_current(c)
         x_full = ca.SX.zeros(12)
         for i, j in enumerate(_FULL_FROM_REDUCED):
@@ -65,24 +69,29 @@ class PredictionModel:
             "current_dir_rad": ca.atan2(cs[1], cs[0]),
             "current_on_glider": 1.0 if self.current_on_glider else 0.0,
         }
-        env = ca.vertcat(*[runtime.get(n, self.env_nominal[ENV_IX[n]]) for n in ENV_NAMES])
+        env = ca.vertcat(*[runtime.get(n, e[ENV_IX[n]]) for n in ENV_NAMES])
         M = self.model
         xdot_full = M.f(x_full, d, 0.0, env)
         xdot = ca.vertcat(*[xdot_full[j] for j in _FULL_FROM_REDUCED])
         y_full = M.output_fn(x_full, d, 0.0, env)
         y = ca.vertcat(*[y_full[j] for j in _Y_IDX])
-        #: xr_dot = f(xr, delta, c)
-        self.f = ca.Function("pred_f", [xr, d, c], [xdot], ["xr", "delta", "c"], ["xr_dot"])
-        #: y = h(xr, delta, c), measured outputs MEAS_NAMES
-        self.h = ca.Function("pred_h", [xr, d, c], [y], ["xr", "delta", "c"], ["y"])
+        #: xr_dot = f(xr, delta, c, env)
+        self.f = ca.Function("pred_f", [xr, d, c, e], [xdot], ["xr", "delta", "c", "env"], ["xr_dot"])
+        #: y = h(xr, delta, c, env), measured outputs MEAS_NAMES
+        self.h = ca.Function("pred_h", [xr, d, c, e], [y], ["xr", "delta", "c", "env"], ["y"])
 
-    def step_ramp(self, xr, d0, d1, c, dt: float, substeps: int):
+    def _env(self, env):
+        return self.env_nominal if env is None else env
+
+    def step_ramp(self, xr, d0, d1, c, dt: float, substeps: int, env=None):
         """RK4 over ``dt`` s in ``substeps`` steps with the rudder ramping linearly from
-        ``d0`` to ``d1`` (rad) -- the rate-limited actuator within one control period."""
+        ``d0`` to ``d1`` (rad) -- the rate-limited actuator within one control period;
+        ``env`` (ENV_NAMES, symbolic or numeric) defaults to ``env_nominal``."""
         h = dt / substeps
+        env = self._env(env)
 
         def f(x_, d_):
-            return self.f(x_, d_, c)
+            return self.f(x_, d_, c, env)
 
         def ramp(a):
             return d0 + (d1 - d0) * a
@@ -92,14 +101,15 @@ class PredictionModel:
             x = rk4(f, x, h, ramp(i / substeps), ramp((i + 0.5) / substeps), ramp((i + 1) / substeps))
         return x
 
-    def step_actuator(self, xr, delta, cmd, c, bias, dt: float, substeps: int):
+    def step_actuator(self, xr, delta, cmd, c, bias, dt: float, substeps: int, env=None):
         """RK4 over ``dt`` s with the plant's actuator: rudder ``delta`` (rad) moves toward the
         clipped command ``cmd`` at the model's maximum rate; the model sees ``rudder + bias``.
         Returns (xr_next, delta_next)."""
         h = dt / substeps
+        env = self._env(env)
 
         def f(x_, d_):
-            return self.f(x_, d_, c)
+            return self.f(x_, d_, c, env)
 
         x, dl = xr, delta
         for _ in range(substeps):

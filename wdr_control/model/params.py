@@ -106,3 +106,48 @@ class ModelParams:
         if height_m <= 0:
             return 0.0
         return self.table_thrust(wave_length_m) * (height_m / self.thrust_H_ref) ** self.thrust_height_exponent
+
+
+# -- runtime parameters of compiled functions --------------------------------------------
+# The plant is compiled once per *structure* of the vehicle (thrust table, options) and takes
+# the scalar coefficients below as a runtime vector ``theta``, so that a sweep over plant
+# mismatch (``[plant.scale]``) reuses one compiled artefact.
+
+_BODY_FIELDS = tuple(f for f in BodyHydro.__dataclass_fields__)
+#: The scalar coefficients of ModelParams passed to the compiled plant at run time (``theta``).
+RUNTIME_FIELDS: tuple[str, ...] = tuple(
+    f
+    for f, fd in ModelParams.__dataclass_fields__.items()
+    if fd.type == "float" and f not in ("thrust_H_ref", "thrust_height_exponent")  # these only feed make_env
+) + tuple(f"{body}.{f}" for body in ("float_hydro", "glider_hydro") for f in _BODY_FIELDS)
+
+
+def runtime_values(P: ModelParams) -> np.ndarray:
+    """The values of :data:`RUNTIME_FIELDS` of a vehicle (SI, rad)."""
+    out = []
+    for f in RUNTIME_FIELDS:
+        if "." in f:
+            body, name = f.split(".")
+            out.append(getattr(getattr(P, body), name))
+        else:
+            out.append(getattr(P, f))
+    return np.array(out, dtype=float)
+
+
+def with_runtime(P: ModelParams, values) -> ModelParams:
+    """A copy of ``P`` whose :data:`RUNTIME_FIELDS` are ``values`` (numbers or CasADi symbols)."""
+    top: dict = {}
+    bodies: dict[str, dict] = {"float_hydro": {}, "glider_hydro": {}}
+    for f, v in zip(RUNTIME_FIELDS, values):
+        if "." in f:
+            body, name = f.split(".")
+            bodies[body][name] = v
+        else:
+            top[f] = v
+    return replace(P, **top, **{b: replace(getattr(P, b), **kw) for b, kw in bodies.items()})
+
+
+def structure(P: ModelParams) -> ModelParams:
+    """``P`` with its runtime coefficients and its name/path neutralised: the key of what is
+    compiled (two vehicles that differ only in :data:`RUNTIME_FIELDS` share it)."""
+    return replace(with_runtime(P, [1.0] * len(RUNTIME_FIELDS)), name="", path="")

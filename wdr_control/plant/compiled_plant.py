@@ -4,6 +4,11 @@ Per controller sample there is one call into compiled code that advances the pla
 ``period_s / dt_s`` steps (``mapaccum`` over the C-compiled RK4 step with the rudder
 actuator), so there is no Python work per plant step.  Augmented state
 ``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
+
+The environment (waves, current, thrust) and the vehicle's scalar coefficients
+(:data:`~wdr_control.model.params.RUNTIME_FIELDS`, a vector ``theta``) are runtime inputs of
+the compiled functions: one build serves every sea state and every ``[plant.scale]``
+mismatch of a vehicle (only its thrust table, options, variant and ``dt`` are compiled in).
 """
 
 from __future__ import annotations
@@ -12,8 +17,10 @@ import casadi as ca
 import numpy as np
 
 from ..model import ENV_NAMES, ModelParams, build_model
+from ..model.params import RUNTIME_FIELDS, runtime_values, structure, with_runtime
 from ..numerics.compile_cache import compile_function
 from ..numerics.memo import memo
+from ..numerics.rk4 import rk4
 from .actuator import rudder_after_step
 
 NX = 12
@@ -39,14 +46,60 @@ def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
     )
 
 
+class _CompiledPlant:
+    """The compiled functions of one vehicle *structure* (:func:`structure`), variant and dt,
+    with ``theta`` (:data:`RUNTIME_FIELDS`) as their last input."""
+
+    def __init__(self, S: ModelParams, variant: str, dt: float):
+        theta = ca.SX.sym("theta", len(RUNTIME_FIELDS))
+        Ps = with_runtime(S, [theta[i] for i in range(len(RUNTIME_FIELDS))])
+        model = build_model.__wrapped__(Ps, variant)  # symbolic coefficients: not memoised
+        xa = ca.SX.sym("xa", NXA)
+        cmd = ca.SX.sym("cmd")
+        env = model.env
+        x, d, t = xa[:NX], xa[NX], xa[NX + 1]
+        d_new = rudder_after_step(Ps, d, cmd, dt)
+        f = ca.Function("wdr_f_theta", [model.x, model.delta, model.t, env, theta], [model.xdot])
+        x_new = rk4(lambda x_, tt: f(x_, d_new, tt, env, theta), x, dt, t, t + dt / 2, t + dt)
+        self._step = ca.Function("wdr_plant_step_theta", [xa, cmd, env, theta], [ca.vertcat(x_new, d_new, t + dt)])
+        self._out_sx = ca.Function(
+            "wdr_y_theta",
+            [model.x, model.delta, model.t, env, theta],
+            [model.outputs],
+            ["x", "delta", "t", "env", "theta"],
+            ["y"],
+        )
+        self.outputs = compile_function(self._out_sx)
+        self._blocks: dict[int, ca.Function] = {}
+
+    def block(self, n: int) -> ca.Function:
+        if n not in self._blocks:
+            xa = ca.MX.sym("xa", NXA)
+            cmd = ca.MX.sym("cmd")
+            env = ca.MX.sym("env", len(ENV_NAMES))
+            th = ca.MX.sym("theta", len(RUNTIME_FIELDS))
+            X = self._step.mapaccum("acc", n)(xa, cmd, env, th)
+            y = self._out_sx(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env, th)
+            fn = ca.Function(f"wdr_block{n}", [xa, cmd, env, th], [X, y])
+            self._blocks[n] = compile_function(fn)
+        return self._blocks[n]
+
+
+@memo(maxsize=8)
+def _compiled(S: ModelParams, variant: str, dt: float) -> _CompiledPlant:
+    return _CompiledPlant(S, variant, dt)
+
+
 class Plant:
-    """Compiled plant functions for one (vehicle, variant, dt); get one with :meth:`get`."""
+    """Compiled plant functions for one (vehicle, variant, dt); get one with :meth:`get`.
+
+    The compiled code is shared by every vehicle of the same :func:`structure`; this object
+    holds the vehicle's coefficients ``theta`` and passes them on each call."""
 
     def __init__(self, P: ModelParams, variant: str, dt: float):
         self.P, self.variant, self.dt = P, variant, dt
-        self.model = build_model(P, variant)
-        self._step_sx = plant_step(P, variant, dt)
-        self.outputs = compile_function(self.model.output_fn)
+        self._c = _compiled(structure(P), variant, round(dt, 12))
+        self.theta = runtime_values(P)
         self._blocks: dict[int, _Buffered] = {}
         self._maps: dict[int, _Buffered] = {}
 
@@ -55,29 +108,37 @@ class Plant:
         """The (memoised) plant of a vehicle, variant and step ``dt`` (s)."""
         return _plant(P, variant, round(dt, 12))
 
-    def block(self, n: int) -> _Buffered:
+    def outputs(self, x, delta, t, env):
+        """Model outputs (OUTPUT_NAMES) at one state."""
+        return self._c.outputs(x, delta, t, env, self.theta)
+
+    def block(self, n: int) -> _Bound:
         """``(xa, cmd, env) -> (trajectory NXA x n, outputs at the end)``: n plant steps."""
         if n not in self._blocks:
-            xa = ca.MX.sym("xa", NXA)
-            cmd = ca.MX.sym("cmd")
-            env = ca.MX.sym("env", self.model.env.numel())
-            X = self._step_sx.mapaccum("acc", n)(xa, cmd, env)
-            y = self.model.output_fn(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env)
-            fn = ca.Function(f"wdr_block{n}", [xa, cmd, env], [X, y])
-            self._blocks[n] = _Buffered(compile_function(fn))
+            self._blocks[n] = _Bound(_Buffered(self._c.block(n)), self.theta)
         return self._blocks[n]
 
     def outputs_over(self, traj: np.ndarray, env: np.ndarray) -> np.ndarray:
         """Outputs (OUTPUT_NAMES x N) along a trajectory of augmented states (NXA x N)."""
         n = traj.shape[1]
         if n not in self._maps:
-            self._maps[n] = _Buffered(self.outputs.map(n))
-        return self._maps[n](traj[:NX], traj[NX], traj[NX + 1], env)[0].copy()
+            self._maps[n] = _Buffered(self._c.outputs.map(n))
+        return self._maps[n](traj[:NX], traj[NX], traj[NX + 1], env, self.theta)[0].copy()
 
 
 @memo(maxsize=8)
 def _plant(P: ModelParams, variant: str, dt: float) -> Plant:
     return Plant(P, variant, dt)
+
+
+class _Bound:
+    """A buffered block with the vehicle's ``theta`` appended to every call."""
+
+    def __init__(self, fn: _Buffered, theta: np.ndarray):
+        self.fn, self.theta = fn, theta
+
+    def __call__(self, xa, cmd, env):
+        return self.fn(xa, cmd, env, self.theta)
 
 
 class _Buffered:

@@ -90,9 +90,7 @@ class NMPC(Controller):
         t0 = time.perf_counter()
         before = dict(compile_cache.LAST_BUILD_S)
         self.pred = PredictionModel(P, context.env_nominal, current_on_glider=(acts_on == "both"))
-        self.estimator = make_estimator(
-            self.estimator_kind, self.pred, self.period_s, context.sensors, ekf, x0=context.x0, compile=self.use_compile
-        )
+        self.estimator = make_estimator(self.estimator_kind, self.pred, self.period_s, ekf, compile=self.use_compile)
         weights = CostWeights(self.w_h, self.w_dd, self.w_d, self.w_r, self.w_hT, self.w_rT)
         limits = RudderLimits(P.rudder_max, P.rudder_rate_max * self.period_s)
         #: the transcribed problem (multiple shooting)

@@ -5,7 +5,9 @@ KKT system): ``X_k`` the reduced state (``REDUCED_NAMES``), ``D_k`` the rudder p
 period ``k``.  Within period ``k`` the rudder ramps linearly from ``D_{k-1}`` to ``D_k``
 (``D_{-1}`` = measured rudder), matching the rate-limited actuator; RK4 with ``substeps``
 steps per period on the prediction model.  Parameter vector
-``p = [x_hat (nx), d_meas, current north/east (2), rudder offset, set points (N)]``.
+``p = [x_hat (nx), d_meas, current north/east (2), rudder offset, set points (N), env (ENV_NAMES)]``:
+the environment (waves, mean thrust) is a runtime parameter, so one compiled problem serves
+every sea state.
 """
 
 from __future__ import annotations
@@ -49,15 +51,19 @@ class MultipleShooting:
         nx = pred.nx
         self.pred, self.N, self.Ts, self.nx = pred, N, Ts, nx
         xs, d0, d1, c = ca.SX.sym("x", nx), ca.SX.sym("d0"), ca.SX.sym("d1"), ca.SX.sym("c", 2)
-        #: one shooting interval ``(x, d0, d1, current) -> x_next``
-        self.interval = ca.Function("nmpc_interval", [xs, d0, d1, c], [pred.step_ramp(xs, d0, d1, c, Ts, substeps)])
-        xn_s = self.interval(xs, d0, d1, c)
+        ne = len(pred.env_nominal)
+        es = ca.SX.sym("env", ne)
+        #: one shooting interval ``(x, d0, d1, current, env) -> x_next``
+        self.interval = ca.Function(
+            "nmpc_interval", [xs, d0, d1, c, es], [pred.step_ramp(xs, d0, d1, c, Ts, substeps, es)]
+        )
+        xn_s = self.interval(xs, d0, d1, c, es)
         #: the interval and its Jacobian with respect to (x, d0, d1)
         self.interval_jac = ca.Function(
-            "nmpc_interval_jac", [xs, d0, d1, c], [xn_s, ca.jacobian(xn_s, ca.vertcat(xs, d0, d1))]
+            "nmpc_interval_jac", [xs, d0, d1, c, es], [xn_s, ca.jacobian(xn_s, ca.vertcat(xs, d0, d1))]
         )
         self.nw = nx * (N + 1) + N
-        self.npar = nx + 1 + 2 + 1 + N
+        self.npar = nx + 1 + 2 + 1 + N + ne
         blk = nx + 1
         self.ix = np.array([[k * blk + i for i in range(nx)] for k in range(N + 1)])
         self.id = np.array([k * blk + nx for k in range(N)])
@@ -67,6 +73,7 @@ class MultipleShooting:
         p = self.p
         self.x_hat, self.d_meas, self.cur, self.bias = p[:nx], p[nx], p[nx + 1 : nx + 3], p[nx + 3]
         sp = p[nx + 4 : nx + 4 + N]
+        self.env = p[nx + 4 + N :]
         self.X, self.D = X, D
         self.Dprev = ca.vertcat(self.d_meas, D[:-1])
         self.residuals = residuals(X[i_psi, 1:].T, X[i_r, 1:].T, D, self.Dprev, sp, weights)
@@ -85,7 +92,13 @@ class MultipleShooting:
 
     def _interval_args(self):
         X, D = self.X, self.D
-        return X[:, : self.N], (self.Dprev + self.bias).T, (D + self.bias).T, ca.repmat(self.cur, 1, self.N)
+        return (
+            X[:, : self.N],
+            (self.Dprev + self.bias).T,
+            (D + self.bias).T,
+            ca.repmat(self.cur, 1, self.N),
+            ca.repmat(self.env, 1, self.N),
+        )
 
     def constraints(self):
         """Nonlinear constraints g(w, p): initial state, shooting defects, rudder moves."""
@@ -109,9 +122,10 @@ class MultipleShooting:
         gval = ca.vertcat(self.X[:, 0] - self.x_hat, ca.vec(self.X[:, 1:] - Xn), self.D - self.Dprev)
         return gval, Jg
 
-    def params(self, xr, d_meas: float, current_ne, bias: float, sp) -> np.ndarray:
-        """Numeric parameter vector ``p``."""
-        return np.concatenate([xr, [d_meas], current_ne, [bias], sp])
+    def params(self, xr, d_meas: float, current_ne, bias: float, sp, env=None) -> np.ndarray:
+        """Numeric parameter vector ``p`` (``env`` defaults to the prediction's ``env_nominal``)."""
+        env = self.pred.env_nominal if env is None else env
+        return np.concatenate([xr, [d_meas], current_ne, [bias], sp, env])
 
     def rudder_plan(self, w: np.ndarray) -> np.ndarray:
         """The planned rudder D (rad) of a numeric decision vector."""
@@ -132,7 +146,7 @@ class MultipleShooting:
         x = np.asarray(xr, float)
         w[self.ix[0]] = x
         for k in range(self.N):
-            x = np.array(self.interval(x, model_rudder, model_rudder, current_ne)).ravel()
+            x = np.array(self.interval(x, model_rudder, model_rudder, current_ne, self.pred.env_nominal)).ravel()
             if not np.all(np.isfinite(x)):
                 x = w[self.ix[k]]
             w[self.ix[k + 1]] = x
