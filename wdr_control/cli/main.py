@@ -7,7 +7,7 @@ import sys
 
 from .. import __version__
 from ..errors import ConfigError, OutputError
-from . import analysis, run, validate
+from . import analysis, run, sweep, validate
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_parser(sub)
     validate.add_parser(sub)
     analysis.add_parsers(sub)
+    sweep.add_parser(sub)
     return p
 
 

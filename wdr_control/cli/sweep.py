@@ -1,0 +1,103 @@
+"""``wdr-control sweep SWEEP``: a robustness sweep of a base study's controllers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..output.tables import format_rows
+from ..settings.sweep_file import find_sweep, load_sweep
+from ..sweep import run_sweep
+from ..sweep.engines import ENGINES, default_workers
+from .common import logger
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="robustness sweep: Monte Carlo over sea state, current, noise, set point, plant mismatch",
+        description="Draw the scenarios of a sweep file (a base study, [vary] keys as grids or distributions: "
+        "uniform, normal, choice, integers; samples; seed), run the base study's controllers on each, judge "
+        "them against [criteria] (settling time s, overshoot deg, steady error deg, oscillation p-p deg, solver "
+        "failure fraction) and write DIR/runs.csv (one row per scenario x controller, appended as each "
+        "scenario finishes), DIR/cases/<scenario>.toml (complete studies: `wdr-control run` reproduces a row), "
+        "DIR/summary.json and PNG plots; print pass rate, lost control and IAE (deg s) p50/p90 per controller. "
+        "Ctrl-C exits 130 and keeps the finished rows; --resume runs the rest.",
+    )
+    p.add_argument("sweep", metavar="SWEEP", help="sweep TOML file, or the name of one in ./studies/sweeps/ or shipped")
+    p.add_argument("--out", metavar="DIR", help="results folder (default: results/<sweep name>/)")
+    p.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        help=f"worker processes (default: the number of cores, here {default_workers()}); 1 runs in this process",
+    )
+    p.add_argument(
+        "--engine", choices=ENGINES, default="local", help="local process pool (default) or Dask distributed"
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask scheduler to submit to (tcp://host:8786); without it --engine dask starts a LocalCluster "
+        "of N worker processes",
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="keep the rows in DIR/runs.csv and run only the missing scenarios"
+    )
+    p.add_argument("--json", action="store_true", help="print summary.json alone on stdout (progress on stderr)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    if args.workers is not None and args.workers < 1:
+        raise argparse.ArgumentTypeError("--workers must be >= 1")
+    spec = load_sweep(find_sweep(args.sweep))
+    if args.scheduler and args.engine != "dask":
+        args.engine = "dask"
+    log = logger(args.json)
+    res = run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        engine=args.engine,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        plots=not args.no_plots,
+        log=log,
+        progress=not args.no_progress,
+    )
+    if args.json:
+        print(json.dumps(res.summary, indent=2))
+        return 0
+    print()
+    print(format_table(res.summary))
+    print(
+        f"\n{res.summary['finished']} scenarios in {res.summary['wall_s']:.0f} s; results in {res.out}/ "
+        "(runs.csv, summary.json, cases/" + (", pass_fail.png, iae.png" if not args.no_plots else "") + ")"
+    )
+    return 0
+
+
+def format_table(summary: dict) -> str:
+    """Per controller: runs, pass rate, lost control, IAE p50/p90/max (deg s)."""
+    rows = [("controller", "runs", "pass rate", "lost control", "IAE p50 deg s", "IAE p90 deg s", "IAE max deg s")]
+
+    def f(v, p=0):
+        return "-" if v is None else f"{v:.{p}f}"
+
+    for name, c in summary["controllers"].items():
+        i = c["iae_deg_s"]
+        rows.append(
+            (
+                name,
+                str(c["runs"]),
+                "-" if c["pass_rate"] is None else f"{c['pass_rate'] * 100:.0f} %",
+                f"{c['lost_control']} ({f((c['lost_control_rate'] or 0) * 100)} %)",
+                f(i["p50"]),
+                f(i["p90"]),
+                f(i["max"]),
+            )
+        )
+    return format_rows(rows)

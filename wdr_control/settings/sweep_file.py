@@ -1,0 +1,173 @@
+"""Sweep files: a base study, the keys to vary (grids and distributions), samples, seed and
+the pass/fail ``[criteria]`` (see ``docs/sweep.md`` and the shipped
+``studies/sweeps/robustness.toml``).
+
+Only the file is read and checked here; drawing the scenarios is :mod:`wdr_control.sweep`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+from .locate import resolve_named_file, shipped_dir
+from .study import Criteria, read_criteria
+from .toml_reader import TableReader, read_toml
+
+#: distribution kinds of a ``[vary]`` table entry
+DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
+#: top-level study keys and tables a sweep may vary
+VARIABLE_TOP = ("duration_s", "dt_s", "record_dt_s", "waves", "current", "initial", "setpoint", "sensors", "plant")
+
+
+@dataclass(frozen=True)
+class Vary:
+    """One varied study key: a grid axis (``grid``) or a distribution (``kind``, ``args``)."""
+
+    key: str  #: dotted study key, exactly as written in ``[vary]``
+    grid: tuple[Any, ...] | None = None
+    kind: str | None = None
+    args: tuple[Any, ...] = ()
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    name: str
+    path: str
+    base_path: str  #: the base study file (resolved)
+    controllers: tuple[str, ...] | None  #: subset of the base study's controllers (None: all)
+    samples: int
+    seed: int
+    vary: tuple[Vary, ...]
+    criteria: Criteria | None  #: None: the base study's own ``[criteria]`` (or the defaults)
+    raw: dict  #: the parsed file (for the fingerprint)
+
+    @property
+    def grid(self) -> tuple[Vary, ...]:
+        return tuple(v for v in self.vary if v.grid is not None)
+
+    @property
+    def draws(self) -> tuple[Vary, ...]:
+        return tuple(v for v in self.vary if v.grid is None)
+
+    @property
+    def n_grid(self) -> int:
+        return math.prod(len(v.grid) for v in self.grid) if self.grid else 1
+
+    @property
+    def n_scenarios(self) -> int:
+        return self.n_grid * self.samples
+
+    def fingerprint(self) -> str:
+        """Hash of what decides the scenarios and their judgement (for ``--resume``)."""
+        keep = {k: v for k, v in self.raw.items() if k != "name"}
+        keep["_base"] = Path(self.base_path).read_text()
+        return hashlib.sha256(json.dumps(keep, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _number(x) -> bool:
+    return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(float(x))
+
+
+def _vary(key: str, value: Any, path: Path) -> Vary:
+    where = f'vary."{key}"'
+    top = key.split(".")[0]
+    if top not in VARIABLE_TOP or (top not in ("duration_s", "dt_s", "record_dt_s") and "." not in key):
+        raise ConfigError(
+            path, where, f"not a study key that can be varied (the first part must be one of {', '.join(VARIABLE_TOP)})"
+        )
+    if top == "plant" and not (key.startswith("plant.scale.") or key.startswith("plant.set.") or key == "plant.model"):
+        raise ConfigError(
+            path, where, 'plant keys are "plant.scale.<model key>", "plant.set.<model key>", "plant.model"'
+        )
+    if isinstance(value, list):
+        if not value:
+            raise ConfigError(path, where, "a grid axis needs at least one value")
+        return Vary(key, grid=tuple(value))
+    if not isinstance(value, dict) or len(value) != 1:
+        raise ConfigError(
+            path,
+            where,
+            "expected a list (grid axis) or a table with one distribution: "
+            "{ uniform = [lo, hi] }, { normal = [mean, std] }, { choice = [...] }, { integers = [lo, hi] }",
+        )
+    kind, args = next(iter(value.items()))
+    if kind not in DISTRIBUTIONS:
+        raise ConfigError(path, f"{where}.{kind}", f"unknown distribution (expected one of {', '.join(DISTRIBUTIONS)})")
+    if not isinstance(args, list) or not args:
+        raise ConfigError(path, f"{where}.{kind}", "expected a non-empty list")
+    if kind in ("uniform", "normal", "integers"):
+        if len(args) != 2 or not all(_number(a) for a in args):
+            raise ConfigError(path, f"{where}.{kind}", "expected two numbers [a, b]")
+        if kind == "uniform" and not args[0] <= args[1]:
+            raise ConfigError(path, f"{where}.{kind}", f"needs lo <= hi, got {args}")
+        if kind == "normal" and args[1] < 0:
+            raise ConfigError(path, f"{where}.{kind}", f"the standard deviation must be >= 0, got {args[1]}")
+        if kind == "integers" and (not all(isinstance(a, int) for a in args) or args[0] > args[1]):
+            raise ConfigError(path, f"{where}.{kind}", f"expected two integers lo <= hi, got {args}")
+    return Vary(key, kind=kind, args=tuple(args))
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and check a sweep file; raises :class:`ConfigError` naming file and key."""
+    path = Path(path)
+    data = read_toml(path)
+    top = TableReader(data, path)
+    name = top.string("name", path.stem)
+    if any(c in name for c in "/\\") or name.startswith(".") or not name.strip():
+        raise top.error("name", f"{name!r} must be a plain name (it names the results folder)")
+    base_ref = top.string("base", required=True)
+    base_path = resolve_named_file(base_ref, "studies", path, "base")
+    ctl = top.raw("controllers")
+    controllers = None
+    if ctl is not None:
+        if not isinstance(ctl, list) or not ctl or not all(isinstance(c, str) for c in ctl):
+            raise top.error("controllers", "expected a non-empty list of controller names of the base study")
+        if len(set(ctl)) != len(ctl):
+            raise top.error("controllers", "controller names repeat")
+        controllers = tuple(ctl)
+    samples = top.integer("samples", 1, min=1, max=1_000_000)
+    seed = top.integer("seed", 1, min=0)
+    vr = top.table("vary")
+    vary = tuple(_vary(k, v, path) for k, v in (vr.data.items() if vr else ()))
+    if vr is not None:
+        vr.finish(allowed_extra=vr.data.keys())
+    cr = top.table("criteria")
+    criteria = read_criteria(cr) if cr is not None else None
+    top.finish()
+    spec = SweepSpec(name, str(path), str(base_path), controllers, samples, seed, vary, criteria, data)
+    if spec.n_scenarios > 1_000_000:
+        raise ConfigError(path, "samples", f"{spec.n_scenarios} scenarios is more than 1,000,000")
+    return spec
+
+
+def find_sweep(ref: str | Path) -> Path:
+    """A sweep given on the command line: an existing path, or a name of a sweep in
+    ``studies/sweeps/`` of the working folder, then among the shipped ones."""
+    p = Path(ref)
+    if p.is_file():
+        return p
+    if not str(ref).endswith(".toml") and "/" not in str(ref):
+        return _named_sweep(str(ref))
+    raise ConfigError(p, None, "file not found")
+
+
+def _named_sweep(name: str) -> Path:
+    for cand in (
+        Path.cwd() / "studies" / "sweeps" / f"{name}.toml",
+        shipped_dir("studies") / "sweeps" / f"{name}.toml",
+    ):
+        if cand.is_file():
+            return cand.resolve()
+    shipped = sorted(p.stem for p in (shipped_dir("studies") / "sweeps").glob("*.toml"))
+    raise ConfigError(
+        None,
+        None,
+        f"sweep '{name}' not found (looked for studies/sweeps/{name}.toml in the working folder, then the shipped "
+        f"sweeps: {', '.join(shipped) or 'none'}; or give a path to a .toml file)",
+    )

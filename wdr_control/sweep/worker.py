@@ -1,0 +1,102 @@
+"""What a worker does with one scenario: load its case file (a complete study), run each
+controller, and return one flat row of metrics per controller -- scalars only, no time
+series (memory stays flat over a sweep)."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+from pathlib import Path
+from typing import Any
+
+from ..errors import SimulationError
+from ..metrics import judge, result_lost_control, result_metrics
+from ..numerics import compile_cache
+from ..settings import Criteria, load_study
+from ..simulation import make_controller, simulate
+
+BODY_METRICS = ("iae_deg_s", "settling_time_s", "overshoot_deg", "steady_error_deg", "oscillation_pp_deg")
+RUDDER_METRICS = ("max_abs_deg", "max_rate_deg_s", "travel_deg")
+SOLVER_STATS = ("median_ms", "p95_ms", "max_ms", "solves", "failures", "build_s", "setup_s")
+#: the metrics.json entry flattened: one column each (missing: empty)
+METRIC_COLUMNS = (
+    ("target",)
+    + tuple(f"{b}.{m}" for b in ("float", "glider") for m in BODY_METRICS)
+    + tuple(f"rudder.{m}" for m in RUDDER_METRICS)
+    + tuple(f"solver.{m}" for m in SOLVER_STATS)
+    + ("wall_s",)
+)
+#: columns that measure the machine, not the controller (left out when results are compared)
+TIMING_COLUMNS = ("wall_s", "solver.median_ms", "solver.p95_ms", "solver.max_ms", "solver.build_s", "solver.setup_s")
+CRITERIA_COLUMNS = tuple(f"ok.{c}" for c in Criteria.NAMES)
+#: columns about the machine: fresh C builds during the scenario, worker process id
+MACHINE_COLUMNS = TIMING_COLUMNS + ("builds", "worker")
+
+
+def flatten(entry: dict) -> dict[str, Any]:
+    """A metrics.json controller entry as ``{column: scalar}`` (:data:`METRIC_COLUMNS`)."""
+    row: dict[str, Any] = {}
+    for col in METRIC_COLUMNS:
+        head, _, tail = col.partition(".")
+        v = entry.get(head)
+        if tail:
+            v = v.get(tail) if isinstance(v, dict) else None
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None
+        row[col] = v
+    return row
+
+
+def run_case(path: str | Path, text: str | None = None) -> list[dict[str, Any]]:
+    """Run every controller of one case study; one row (dict of scalars) per controller.
+
+    Parameters
+    ----------
+    path : path
+        The case file (``cases/<index>.toml``).
+    text : str, optional
+        Its content, for a worker that may not see the sweep's folder (a Dask worker on another
+        machine): written to a private temporary file and read from there.
+    """
+    if text is not None and not Path(path).is_file():
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            p = Path(tmp) / Path(path).name
+            p.write_text(text)
+            return _run(p)
+    return _run(Path(path))
+
+
+def _run(path: Path) -> list[dict[str, Any]]:
+    before = dict(compile_cache.LAST_BUILD_S)
+    study = load_study(path)
+    rows = []
+    for spec in study.controllers:
+        ctl = make_controller(spec, study)
+        try:
+            res = simulate(study, ctl)  # its time series do not outlive this loop
+            entry = result_metrics(res)
+            lost = result_lost_control(res, study.criteria)
+            error = ""
+        except SimulationError as exc:  # the plant diverged: control is lost
+            entry = {"target": ctl.target, "diverged": True}
+            lost, error = True, str(exc)
+        row = {"controller": spec.name, **flatten(entry)}
+        verdict = judge(entry, study.criteria, lost)
+        row.update({f"ok.{c}": verdict[c] for c in Criteria.NAMES})
+        row["pass"] = verdict["pass"]
+        row["lost_control"] = verdict["lost_control"]
+        row["error"] = error
+        rows.append(row)
+    built = sorted(k for k, v in compile_cache.LAST_BUILD_S.items() if before.get(k) != v)
+    for r in rows:
+        r["builds"] = " ".join(built)
+        r["worker"] = os.getpid()
+    return rows
+
+
+def init_worker() -> None:
+    """Process-pool initialiser: leave Ctrl-C to the parent (it stops the pool itself)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
