@@ -7,7 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from .errors import ConfigError
-from .metrics import result_metrics
+from .metrics import judge, result_lost_control, result_metrics
 from .output.folders import check_out_dir, staged_dir
 from .output.plots import plot_study
 from .output.writers import clean_nan, write_csv, write_json
@@ -18,6 +18,15 @@ from .simulation import SimResult, make_controller, simulate
 def default_out(name: str) -> Path:
     """Default results folder of a study or command: ``results/<name>`` in the working folder."""
     return Path("results") / name
+
+
+def _entry(res: SimResult, study: Study) -> dict:
+    """metrics.json entry of one run, with its verdict against the study's ``[criteria]``
+    (closed-loop controllers only)."""
+    entry = result_metrics(res)
+    if res.target is not None:
+        entry["criteria"] = judge(entry, study.criteria, result_lost_control(res, study.criteria))
+    return entry
 
 
 def run_study(
@@ -57,7 +66,7 @@ def run_study(
         for msg in res.messages:
             log(f"  {ctl.name}: {msg}")
         results.append(res)
-    metrics = clean_nan({"study": study.name, "controllers": {r.controller: result_metrics(r) for r in results}})
+    metrics = clean_nan({"study": study.name, "controllers": {r.controller: _entry(r, study) for r in results}})
     with staged_dir(out) as tmp:
         for r in results:
             write_csv(tmp / f"{r.controller}.csv", r.columns)

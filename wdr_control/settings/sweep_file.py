@@ -44,6 +44,7 @@ class SweepSpec:
     samples: int
     seed: int
     vary: tuple[Vary, ...]
+    fixed: tuple[tuple[str, Any], ...]  #: ``[fixed]``: dotted study keys set in every scenario
     criteria: Criteria | None  #: None: the base study's own ``[criteria]`` (or the defaults)
     raw: dict  #: the parsed file (for the fingerprint)
 
@@ -74,8 +75,8 @@ def _number(x) -> bool:
     return not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(float(x))
 
 
-def _vary(key: str, value: Any, path: Path) -> Vary:
-    where = f'vary."{key}"'
+def _vary(key: str, value: Any, path: Path, table: str = "vary") -> Vary:
+    where = f'{table}."{key}"'
     top = key.split(".")[0]
     if top not in VARIABLE_TOP or (top not in ("duration_s", "dt_s", "record_dt_s") and "." not in key):
         raise ConfigError(
@@ -133,6 +134,13 @@ def load_sweep(path: str | Path) -> SweepSpec:
         controllers = tuple(ctl)
     samples = top.integer("samples", 1, min=1, max=1_000_000)
     seed = top.integer("seed", 1, min=0)
+    fx = top.table("fixed")
+    fixed = []
+    for k, v in fx.data.items() if fx else ():
+        _vary(k, [v], path, "fixed")  # the same key rules as [vary]
+        fixed.append((k, v))
+    if fx is not None:
+        fx.finish(allowed_extra=fx.data.keys())
     vr = top.table("vary")
     vary = tuple(_vary(k, v, path) for k, v in (vr.data.items() if vr else ()))
     if vr is not None:
@@ -140,7 +148,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
     cr = top.table("criteria")
     criteria = read_criteria(cr) if cr is not None else None
     top.finish()
-    spec = SweepSpec(name, str(path), str(base_path), controllers, samples, seed, vary, criteria, data)
+    if any(k == v.key for k, _ in fixed for v in vary):
+        raise top.error("fixed", "a key is both [fixed] and [vary]")
+    spec = SweepSpec(name, str(path), str(base_path), controllers, samples, seed, vary, tuple(fixed), criteria, data)
     if spec.n_scenarios > 1_000_000:
         raise ConfigError(path, "samples", f"{spec.n_scenarios} scenarios is more than 1,000,000")
     return spec

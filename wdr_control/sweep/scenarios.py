@@ -75,6 +75,8 @@ def base_document(spec: SweepSpec) -> dict[str, Any]:
         if isinstance(e.get("model"), str):
             e["model"] = _absolute(e["model"], "models", base, f"controllers[{i}].model")
     doc["controllers"] = entries
+    for k, v in spec.fixed:
+        set_key(doc, k, v, spec.path)
     if spec.criteria is not None:  # the sweep's criteria replace the base study's
         doc["criteria"] = {k: getattr(spec.criteria, k) for k in spec.criteria.__dataclass_fields__}
     return doc
