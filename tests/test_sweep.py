@@ -193,8 +193,9 @@ def test_plant_scale_changes_the_plant_not_the_design(tmp_path):
     assert nm.pred.params == nn.pred.params == Pn
     x = np.zeros(10)
     x[4] = 0.3
-    fm = np.array(nm.pred.f(x, 0.1, [0.05, 0.0], nm.pred.env_nominal))
-    assert np.array_equal(fm, np.array(nn.pred.f(x, 0.1, [0.05, 0.0], nn.pred.env_nominal)))
+    assert np.array_equal(nm.env, nn.env)
+    fm = np.array(nm.pred.f(x, 0.1, [0.05, 0.0], nm.env))
+    assert np.array_equal(fm, np.array(nn.pred.f(x, 0.1, [0.05, 0.0], nn.env)))
     # the same controller on the two plants: different trajectories
     rm, rn = simulate(sm, lm), simulate(sn, ln)
     assert np.max(np.abs(rm.columns["psi_float_deg"] - rn.columns["psi_float_deg"])) > 0.5

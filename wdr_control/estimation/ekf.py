@@ -27,8 +27,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..model import ENV_IX
+from ..model import ENV_IX, ENV_NAMES
 from ..numerics.compile_cache import compile_function
+from ..numerics.memo import memo
 from .prediction import RIX, PredictionModel, reduce_state
 
 NZ = 13
@@ -72,6 +73,33 @@ class EKFSettings:
     estimate_rudder_bias: bool = True
 
 
+@memo(maxsize=8)
+def _ekf_functions(pred: PredictionModel, period_s: float, substeps: int, compile: bool):
+    """(predict, measurement) functions of the EKF, environment as an input (memoised per
+    prediction model: the filters of a sweep share them)."""
+    # one actuator sub-step as an SX function; the period is an MX chain of calls to it
+    # (small generated code), its Jacobian by AD through those calls
+    h = period_s / substeps
+    zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(ENV_NAMES))
+    xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], zs[IB], h, 1, es)
+    sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
+    z = ca.MX.sym("z", NZ)
+    d = ca.MX.sym("delta")
+    cmd = ca.MX.sym("cmd")
+    e = ca.MX.sym("env", len(ENV_NAMES))
+    zk, dk = z, d
+    for _ in range(substeps):
+        zk, dk = sub(zk, dk, cmd, e)
+    F = ca.jacobian(zk, z)
+    fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
+    zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(ENV_NAMES))
+    y = pred.h(zh[:10], dh + zh[IB], zh[IC], eh)
+    H = ca.jacobian(y, zh)
+    hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
+    predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
+    return predict, compile_function(hn) if compile else hn
+
+
 class CurrentEKF:
     """EKF on the prediction model augmented with the current and a rudder offset.
 
@@ -86,33 +114,14 @@ class CurrentEKF:
         settings: EKFSettings | None = None,
         substeps: int = 4,
         compile: bool = True,
+        env=None,
     ):
         self.pred = pred
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
-        self.env = np.asarray(pred.env_nominal, float)
-        # one actuator sub-step as an SX function; the period is an MX chain of calls to it
-        # (small generated code), its Jacobian by AD through those calls
-        h = self.Ts / substeps
-        zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
-        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], zs[IB], h, 1, es)
-        sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
-        z = ca.MX.sym("z", NZ)
-        d = ca.MX.sym("delta")
-        cmd = ca.MX.sym("cmd")
-        e = ca.MX.sym("env", len(self.env))
-        zk, dk = z, d
-        for _ in range(substeps):
-            zk, dk = sub(zk, dk, cmd, e)
-        F = ca.jacobian(zk, z)
-        fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
-        zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
-        y = pred.h(zh[:10], dh + zh[IB], zh[IC], eh)
-        H = ca.jacobian(y, zh)
-        hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
+        self.env = np.asarray(pred.env_nominal if env is None else env, float)
+        self._predict, self._meas = _ekf_functions(pred, self.Ts, substeps, compile)
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
-        self._predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
-        self._meas = compile_function(hn) if compile else hn
         s = self.s
         sd = (
             [max(s.heading_std, s.heading_std_floor)] * 2
@@ -227,10 +236,12 @@ def make_estimator(
     period_s: float,
     settings: EKFSettings | None = None,
     compile: bool = True,
+    env=None,
 ):
-    """``"ekf"`` -> :class:`CurrentEKF`, ``"oracle"`` -> :class:`OracleEstimator`."""
+    """``"ekf"`` -> :class:`CurrentEKF`, ``"oracle"`` -> :class:`OracleEstimator`.
+    ``env``: the environment (ENV_NAMES) the prediction assumes (default ``pred.env_nominal``)."""
     if kind == "ekf":
-        return CurrentEKF(pred, period_s, settings, compile=compile)
+        return CurrentEKF(pred, period_s, settings, compile=compile, env=env)
     if kind == "oracle":
         return OracleEstimator()
     raise ValueError(f"unknown estimator {kind!r} (expected 'ekf' or 'oracle')")

@@ -35,7 +35,7 @@ def plot_sweep(rows, spec, controllers, keys, out: Path) -> list[Path]:
     out = Path(out)
     files = []
     n = len(controllers)
-    fig, axs = plt.subplots(1, n, figsize=(4.6 * n, 4.2), squeeze=False, sharex=True, sharey=True)
+    fig, axs = plt.subplots(1, n, figsize=(4.6 * n, 4.6), squeeze=False, sharex=True, sharey=True)
     kx = keys[0] if keys else None
     ky = keys[1] if len(keys) > 1 else None
     for ax, name in zip(axs[0], controllers):
@@ -57,7 +57,7 @@ def plot_sweep(rows, spec, controllers, keys, out: Path) -> list[Path]:
         if yc:
             ax.set_yticks(range(len(yc)), yc)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     axs[0][0].set_ylabel(_label(ky) if ky else "")
     fig.suptitle(f"sweep {spec.name}: pass/fail over the two most influential varied keys", fontsize=11)
     files.append(save_figure(fig, out / "pass_fail.png"))

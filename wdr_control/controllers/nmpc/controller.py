@@ -21,7 +21,9 @@ import warnings
 import numpy as np
 
 from ...estimation import RIX, EKFSettings, PredictionModel, make_estimator
+from ...model import ENV_NAMES
 from ...numerics import compile_cache
+from ...numerics.memo import memo
 from ...settings.toml_reader import TableReader
 from ..base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
 from .problem import CostWeights, RudderLimits
@@ -31,6 +33,19 @@ from .transcription import MultipleShooting
 SOLVERS = ("rti", "ipopt")
 ESTIMATORS = ("ekf", "oracle")
 _IGNORED_KEYS = ("type", "name", "file", "class", "label", "description")
+
+
+def _problem(P, acts_on, N, period_s, substeps, i_psi, i_r, weights, limits):
+    """Prediction model and transcription (environment-free: it is a runtime parameter)."""
+    pred = PredictionModel(P, np.zeros(len(ENV_NAMES)), current_on_glider=(acts_on == "both"))
+    return pred, MultipleShooting(pred, N, period_s, substeps, i_psi, i_r, weights, limits)
+
+
+@memo(maxsize=4)
+def _rti_problem(P, acts_on, N, period_s, substeps, i_psi, i_r, weights, limits, levenberg, compile):
+    """The RTI problem of one design model and setting (memoised: a sweep sets it up once per worker)."""
+    pred, ms = _problem(P, acts_on, N, period_s, substeps, i_psi, i_r, weights, limits)
+    return pred, ms, RTISolver(ms, levenberg, compile)
 
 
 class NMPC(Controller):
@@ -89,17 +104,19 @@ class NMPC(Controller):
         self.P = P
         t0 = time.perf_counter()
         before = dict(compile_cache.LAST_BUILD_S)
-        self.pred = PredictionModel(P, context.env_nominal, current_on_glider=(acts_on == "both"))
-        self.estimator = make_estimator(self.estimator_kind, self.pred, self.period_s, ekf, compile=self.use_compile)
+        #: the environment the prediction assumes (waves, mean thrust; no current): a runtime
+        #: parameter of the compiled functions, passed on every call
+        self.env = np.asarray(context.env_nominal, float).copy()
         weights = CostWeights(self.w_h, self.w_dd, self.w_d, self.w_r, self.w_hT, self.w_rT)
         limits = RudderLimits(P.rudder_max, P.rudder_rate_max * self.period_s)
-        #: the transcribed problem (multiple shooting)
-        self.ms = MultipleShooting(
-            self.pred, self.N, self.period_s, self.substeps, self._ipsi, self._ir, weights, limits
-        )
-        #: the solver of the transcribed problem
-        self.qp_solver = (
-            RTISolver(self.ms, self.levenberg, self.use_compile) if self.solver == "rti" else IpoptSolver(self.ms)
+        key = (P, acts_on, self.N, self.period_s, self.substeps, self._ipsi, self._ir, weights, limits)
+        if self.solver == "rti":  # stateless between samples: shared by every NMPC of these settings
+            self.pred, self.ms, self.qp_solver = _rti_problem(*key, self.levenberg, self.use_compile)
+        else:  # IPOPT keeps warm-start multipliers: one per controller
+            self.pred, self.ms = _problem(*key)
+            self.qp_solver = IpoptSolver(self.ms)
+        self.estimator = make_estimator(
+            self.estimator_kind, self.pred, self.period_s, ekf, compile=self.use_compile, env=self.env
         )
         #: seconds spent setting up (includes C compilation on a cold cache)
         self.setup_s = time.perf_counter() - t0
@@ -125,7 +142,7 @@ class NMPC(Controller):
         else:
             times = meas.t_s + self.period_s * np.arange(1, self.N + 1)
             sp = psi_now + wrap_pi(setpoint.preview(times) - psi_now)
-        return self.ms.params(est.xr, meas.rudder, est.current_ne, est.rudder_bias, sp)
+        return self.ms.params(est.xr, meas.rudder, est.current_ne, est.rudder_bias, sp, self.env)
 
     def step(self, meas: Measurement, setpoint: Setpoint | None) -> float:
         """Estimate, solve (warm-started), return the first planned rudder angle (rad)."""
@@ -136,7 +153,7 @@ class NMPC(Controller):
             est = self.estimator.step(meas, self._cmd_prev)
         p = self._params(est, meas, setpoint)
         if self._w is None:
-            w0 = self.ms.rollout(est.xr, meas.rudder, meas.rudder + est.rudder_bias, est.current_ne)
+            w0 = self.ms.rollout(est.xr, meas.rudder, meas.rudder + est.rudder_bias, est.current_ne, self.env)
             iters = self.initial_iterations
         else:
             w0, iters = self.ms.shift(self._w), self.sqp_iterations

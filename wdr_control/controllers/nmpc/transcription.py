@@ -139,14 +139,15 @@ class MultipleShooting:
         ws[self.id[:-1]] = w[self.id][1:]
         return ws
 
-    def rollout(self, xr, rudder: float, model_rudder: float, current_ne) -> np.ndarray:
+    def rollout(self, xr, rudder: float, model_rudder: float, current_ne, env=None) -> np.ndarray:
         """Cold start: the prediction rolled out with ``model_rudder`` held (no gaps); the
         planned rudder is ``rudder`` throughout."""
+        env = self.pred.env_nominal if env is None else env
         w = np.zeros(self.nw)
         x = np.asarray(xr, float)
         w[self.ix[0]] = x
         for k in range(self.N):
-            x = np.array(self.interval(x, model_rudder, model_rudder, current_ne, self.pred.env_nominal)).ravel()
+            x = np.array(self.interval(x, model_rudder, model_rudder, current_ne, env)).ravel()
             if not np.all(np.isfinite(x)):
                 x = w[self.ix[k]]
             w[self.ix[k + 1]] = x
