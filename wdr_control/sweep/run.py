@@ -359,19 +359,26 @@ def summarise(spec: SweepSpec, rows: list[dict[str, Any]], controllers: list[str
 
 
 def influential_keys(rows: list[dict[str, Any]], spec: SweepSpec, n: int = 2) -> list[str]:
-    """The varied keys that best separate passes from failures: the spread of the failure
-    rate over quantile bins (or categories) of each key, pooled over controllers."""
-    scores = {}
-    fail = np.array([0.0 if r["pass"] else 1.0 for r in rows])
-    for v in spec.vary:
-        vals = [r.get(v.key) for r in rows]
-        if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals) and len(set(vals)) > 5:
-            x = np.array(vals, float)
-            edges = np.quantile(x, np.linspace(0, 1, 6))
-            bins = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, 4)
-        else:
-            cats = {c: i for i, c in enumerate(sorted({str(x) for x in vals}))}
-            bins = np.array([cats[str(x)] for x in vals])
-        rates = [fail[bins == b].mean() for b in np.unique(bins)]
-        scores[v.key] = float(np.std(rates)) if len(rates) > 1 else 0.0
+    """The varied keys that best separate good from bad runs: per controller, the spread (std)
+    over quintile bins (or categories) of a key of the failure rate and of the mean IAE rank
+    (0..1), summed over the controllers."""
+    scores = dict.fromkeys((v.key for v in spec.vary), 0.0)
+    for name in {r["controller"] for r in rows}:
+        rs = [r for r in rows if r["controller"] == name]
+        fail = np.array([0.0 if r["pass"] else 1.0 for r in rs])
+        iae = np.array([np.inf if iae_of(r) is None else iae_of(r) for r in rs])
+        rank = np.argsort(np.argsort(iae)) / max(1, len(rs) - 1)
+        for v in spec.vary:
+            vals = [r.get(v.key) for r in rs]
+            if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals) and len(set(vals)) > 5:
+                x = np.array(vals, float)
+                edges = np.quantile(x, np.linspace(0, 1, 6))
+                bins = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, 4)
+            else:
+                cats = {c: i for i, c in enumerate(sorted({str(x) for x in vals}))}
+                bins = np.array([cats[str(x)] for x in vals])
+            groups = np.unique(bins)
+            if len(groups) > 1:
+                scores[v.key] += float(np.std([fail[bins == b].mean() for b in groups]))
+                scores[v.key] += float(np.std([rank[bins == b].mean() for b in groups]))
     return sorted(scores, key=lambda k: -scores[k])[:n]
