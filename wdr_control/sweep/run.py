@@ -336,12 +336,9 @@ def summarise(spec: SweepSpec, rows: list[dict[str, Any]], controllers: list[str
             "iae_deg_s": {"p50": pct(50), "p90": pct(90), "max": pct(100)},
             "worst": worst,
         }
-    builds = Counter(b for r in rows for b in (r.get("builds") or "").split() if b)
-    per_worker = Counter(
-        (r.get("worker"), b)
-        for r in {(r["scenario"]): r for r in rows}.values()
-        for b in (r.get("builds") or "").split()
-    )
+    first_rows = list({r["scenario"]: r for r in rows}.values())  # a scenario's rows share its builds
+    builds = Counter(b for r in first_rows for b in (r.get("builds") or "").split())
+    per_worker = Counter((r.get("worker"), b) for r in first_rows for b in (r.get("builds") or "").split())
     return {
         "sweep": spec.name,
         "file": spec.path,
