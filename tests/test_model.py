@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wdr_control.model import IX, OUTPUT_NAMES, build_model, make_env
+from wdr_control.model import ENV_NAMES, IX, OUTPUT_NAMES, build_model, make_env
 from wdr_control.plant.compiled_plant import plant_step
 
 from .conftest import shipped_model
@@ -37,7 +37,7 @@ def test_mass_matrix_symmetric_and_positive(P):
     rng = np.random.default_rng(0)
     for _ in range(5):
         x = rng.normal(0, 0.2, 12)
-        A = np.asarray(Mf(x, np.zeros(8)))
+        A = np.asarray(Mf(x, np.zeros(len(ENV_NAMES))))
         # rigid-body part symmetric; with the Eq. (13) substitution the effective matrix is
         # not symmetric in general but must stay well conditioned
         assert np.all(np.linalg.eigvals(A).real > 0)

@@ -174,6 +174,7 @@ def result_metrics(res) -> dict:
     out["solver"] = res.solver
     out["wall_s"] = res.wall_s
     out["faults"] = res.faults
+    out["slack_fraction"] = slack_fraction(c["tension_n"]) if "tension_n" in c else None
     out["warnings"] = run_warnings(res)
     out["failed"] = run_failed(res)
     if res.messages:
@@ -185,9 +186,23 @@ def result_metrics(res) -> dict:
 FAILED_SOLVE_FRACTION = 0.5
 
 
+def slack_fraction(tension_n) -> float:
+    """Fraction of the recorded samples with a non-positive umbilical tension (slack)."""
+    t = np.asarray(tension_n, float)
+    return float(np.mean(t <= 0.0)) if len(t) else 0.0
+
+
 def run_warnings(res) -> list[str]:
-    """Short warnings of a run: non-finite commands, solver failures."""
+    """Short warnings of a run: a slack umbilical (outside the model's taut-umbilical range),
+    non-finite commands, solver failures."""
     out = []
+    if "tension_n" in res.columns:
+        frac = slack_fraction(res.columns["tension_n"])
+        if frac > 0:
+            out.append(
+                f"umbilical slack {100 * frac:.1f} % of the time (tension <= 0): outside the model's "
+                "taut-umbilical range (docs/model.md)"
+            )
     if res.faults:
         out.append(f"{res.faults} of {res.samples} commands not finite (previous command held)")
     s = res.solver or {}

@@ -23,6 +23,8 @@ from .controllers.base import ControlContext, Controller
 from .controllers.registry import CONTROLLER_TYPES, load_class
 from .errors import ConfigError, SimulationError
 from .model import IX, OUT_IX, ModelParams, make_env
+from .model.sea import SEA_MAX
+from .model.wdr import is_irregular, sea_input
 from .plant import Plant, measure
 from .settings.study import ControllerSpec, Study
 
@@ -46,6 +48,9 @@ COLUMNS = (
     "float_east_m",
     "heave_float_m",
     "thrust_n",
+    "wave_elevation_m",
+    "tension_n",
+    "rudder_inflow_angle_deg",
 )
 
 
@@ -77,8 +82,22 @@ def initial_state(study: Study) -> np.ndarray:
 
 def study_envs(study: Study, design: ModelParams | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(true environment of the plant, nominal environment without current as the
-    controllers' design model ``design`` (default: the study's ``model``) sees it)."""
-    return make_env(study.plant_model, study.waves, study.current), make_env(design or study.model, study.waves, None)
+    controllers' design model ``design`` (default: the study's ``model``) sees it: waves,
+    their Stokes drift and the wind, which a float's anemometer measures)."""
+    return (
+        make_env(study.plant_model, study.waves, study.current, study.wind),
+        make_env(design or study.model, study.waves, None, study.wind),
+    )
+
+
+def study_plant(study: Study) -> Plant:
+    """The wave-resolved plant of a study: the regular-wave plant, or the irregular-sea plant
+    (:data:`~wdr_control.model.sea.SEA_MAX` components, zero-padded) with its sea input set."""
+    if not is_irregular(study.waves):
+        return Plant.get(study.plant_model, "resolved", study.dt_s)
+    plant = Plant.get(study.plant_model, "resolved", study.dt_s, SEA_MAX)
+    plant.set_sea(sea_input(study.waves, SEA_MAX))
+    return plant
 
 
 def make_controller(spec: ControllerSpec, study: Study, allow_plugins: bool = True) -> Controller:
@@ -193,8 +212,8 @@ def simulate(
         When the state diverges.
     """
     ctl = spec if isinstance(spec, Controller) else make_controller(spec, study)
-    P, dt = study.plant_model, study.dt_s
-    plant = Plant.get(P, "resolved", dt)
+    dt = study.dt_s
+    plant = study_plant(study)
     env_true, _ = study_envs(study)
     n = max(1, round(ctl.period_s / dt))
     block = plant.block(n)
@@ -324,6 +343,9 @@ def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
         "float_east_m": g("float_east"),
         "heave_float_m": g("zeta_F"),
         "thrust_n": g("thrust"),
+        "wave_elevation_m": g("wave_elevation"),
+        "tension_n": g("tension"),
+        "rudder_inflow_angle_deg": deg(g("rudder_inflow_angle")),
     }
     if study.current is not None:
         c = study.current

@@ -15,7 +15,7 @@ from .trim import trim
 
 def study_env(study: Study) -> np.ndarray:
     """True environment vector of a study (waves and current; ``ENV_NAMES``)."""
-    return make_env(study.model, study.waves, study.current)
+    return make_env(study.model, study.waves, study.current, study.wind)
 
 
 def study_heading(study: Study) -> float:

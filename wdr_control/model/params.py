@@ -28,6 +28,7 @@ class BodyHydro:
     lateral_center_aft: float = 0.0  # m, centre of lateral resistance behind the hinge
     yaw_linear: float = 0.0  # N m s/rad
     yaw_quadratic: float = 0.0  # N m s^2/rad^2
+    sideslip_moment: float = 0.0  # kg, Munk moment N = -c u_r v_r about the hinge (destabilising)
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class ModelParams:
     added_horizontal: float
     added_vertical: float
     added_yaw: float
+    added_sway_float: float  # sway added mass of the float / m_F, acting at its centre of lateral resistance
     float_hydro: BodyHydro
     glider_hydro: BodyHydro
     CL_slope: float
@@ -56,6 +58,7 @@ class ModelParams:
     rudder_arm: float
     rudder_max: float  # rad
     rudder_rate_max: float  # rad/s
+    rudder_stall: float  # rad, |effective angle of attack| at which the rudder lift stops growing
     thrust_H_ref: float
     thrust_lengths: tuple[float, ...]
     thrust_umbilicals: tuple[float, ...]
@@ -64,6 +67,11 @@ class ModelParams:
     thrust_u_op: float
     thrust_speed_k: float
     thrust_pulse: str
+    thrust_lambda_ref: float = 8.0  # m, wave length at which the operating speed applies (with thrust_H_ref)
+    air_density: float = 1.225  # kg/m^3
+    windage_surge: float = 0.0  # m^2, C_D A of the float above water, head-on
+    windage_sway: float = 0.0  # m^2, C_D A of the float above water, broadside
+    windage_aft: float = 0.0  # m, centre of effort of the windage behind the hinge
     coriolis_block: str = "paper"
     eq49_signs: str = "derived"
     z_in_translation: bool = True
@@ -101,11 +109,6 @@ class ModelParams:
         col = np.array([np.interp(ul, self.thrust_umbilicals, row) for row in tab])
         return float(np.interp(lam, self.thrust_lengths, col))
 
-    def mean_thrust_reference(self, height_m: float, wave_length_m: float) -> float:
-        """Mean thrust (N) at the operating speed for a regular wave: Table 2 scaled by (H/H_ref)^n."""
-        if height_m <= 0:
-            return 0.0
-        return self.table_thrust(wave_length_m) * (height_m / self.thrust_H_ref) ** self.thrust_height_exponent
 
 
 # -- runtime parameters of compiled functions --------------------------------------------
@@ -118,7 +121,7 @@ _BODY_FIELDS = tuple(f for f in BodyHydro.__dataclass_fields__)
 RUNTIME_FIELDS: tuple[str, ...] = tuple(
     f
     for f, fd in ModelParams.__dataclass_fields__.items()
-    if fd.type == "float" and f not in ("thrust_H_ref", "thrust_height_exponent")  # these only feed make_env
+    if fd.type == "float"
 ) + tuple(f"{body}.{f}" for body in ("float_hydro", "glider_hydro") for f in _BODY_FIELDS)
 
 

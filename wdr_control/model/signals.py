@@ -15,10 +15,13 @@ from __future__ import annotations
 STATE_NAMES = ("xi", "eta", "phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
 IX = {n: i for i, n in enumerate(STATE_NAMES)}
 
-#: Environment vector (constant over a run), SI units and radians.
+#: Environment vector (constant over a run), SI units and radians.  ``wave_*`` is the regular
+#: wave (for an irregular sea: the equivalent regular wave of ``sea.equivalent_regular``,
+#: which only the wave-averaged variant uses); ``stokes_*`` the surface Stokes drift (acts on the float); wind blows *toward* ``wind_dir_rad``.
 # fmt: off
 ENV_NAMES = ("wave_amp_m", "wave_number_radpm", "wave_freq_rads", "wave_dir_rad",
-             "current_speed_mps", "current_dir_rad", "current_on_glider", "thrust_ref_n")
+             "current_speed_mps", "current_dir_rad", "current_on_glider",
+             "stokes_north_mps", "stokes_east_mps", "wind_speed_mps", "wind_dir_rad")
 # fmt: on
 ENV_IX = {n: i for i, n in enumerate(ENV_NAMES)}
 
@@ -26,7 +29,8 @@ ENV_IX = {n: i for i, n in enumerate(ENV_NAMES)}
 # fmt: off
 OUTPUT_NAMES = ("psi_F", "psi_G", "r_F", "r_G", "u_F", "v_F", "u_G", "v_G", "theta", "phi",
                 "north", "east", "float_north", "float_east", "zeta_F", "thrust",
-                "float_vn", "float_ve", "w", "u_F_rel", "u_G_rel")
+                "float_vn", "float_ve", "w", "u_F_rel", "u_G_rel", "wave_elevation", "tension",
+                "rudder_inflow_angle", "Z_F")
 # fmt: on
 OUT_IX = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
@@ -57,6 +61,9 @@ SIGNALS = {
     "float_east": ("float_east", "m"),
     "zeta_F": ("heave_float", "m"),
     "thrust": ("thrust", "N"),
+    "wave_elevation": ("wave_elevation", "m"),
+    "tension": ("tension", "N"),
+    "rudder_inflow_angle": ("rudder_inflow_angle", "rad"),
 }
 
 

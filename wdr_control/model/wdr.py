@@ -24,35 +24,80 @@ import numpy as np
 from ..numerics.memo import memo
 from ..numerics.rk4 import rk4
 from . import kinematics as kin
+from . import sea
 from .forces import assemble, control, restoring
-from .hydrodynamics import float_forces, glider_forces, rudder_forces, thrust
+from .hydrodynamics import float_forces, foil_thrust, glider_forces, rudder_forces, rudder_inflow_angle, wind_forces
 from .params import ModelParams
 from .rigid_body import additional_forces, coriolis_forces, mass_matrix, rotation_entries
 from .signals import ENV_IX, ENV_NAMES, IX, STATE_NAMES
 
-GRAVITY = 9.81
+GRAVITY = sea.GRAVITY
 
 
-def make_env(P: ModelParams, waves: Any = None, current: Any = None) -> np.ndarray:
-    """Environment vector from the study's waves and current (SI, rad).
+def make_sea(waves: Any) -> np.ndarray:
+    """The components (:data:`~wdr_control.model.sea.SEA_FIELDS` x n) of a study's sea:
+    one for a regular wave, ``waves.components`` for a spectrum (seeded synthesis)."""
+    spectrum = getattr(waves, "spectrum", "regular")
+    if spectrum == "regular":
+        return sea.regular(waves.height_m, waves.length_m, waves.direction_rad)
+    gamma = 1.0 if spectrum == "pierson-moskowitz" else waves.gamma
+    return sea.synthesize(
+        waves.significant_height_m,
+        waves.peak_period_s,
+        gamma,
+        waves.direction_rad,
+        waves.spreading_rad,
+        waves.components,
+        waves.seed,
+        n_max=waves.components,
+    )
+
+
+def is_irregular(waves: Any) -> bool:
+    """Whether a study's waves are a spectrum (the plant then takes the sea input)."""
+    return waves is not None and getattr(waves, "spectrum", "regular") != "regular"
+
+
+def sea_input(waves: Any, n_max: int = sea.SEA_MAX) -> np.ndarray:
+    """The plant's sea input: the components of an irregular sea, zero-padded to ``n_max``
+    (flattened row by row, :data:`~wdr_control.model.sea.SEA_FIELDS`)."""
+    out = np.zeros((len(sea.SEA_FIELDS), n_max))
+    comp = make_sea(waves)
+    out[:, : comp.shape[1]] = comp
+    return out.ravel()
+
+
+def make_env(P: ModelParams, waves: Any = None, current: Any = None, wind: Any = None) -> np.ndarray:
+    """Environment vector from the study's waves, current and wind (SI, rad).
 
     ``waves``: object with height_m, length_m, direction_rad (direction travelled toward,
-    clockwise from north) or None for calm water (no heave, no thrust).
+    clockwise from north) and optionally ``spectrum`` and the spectrum's settings
+    (:class:`~wdr_control.settings.Waves`), or None for calm water (no heave, no thrust).
+    An irregular sea enters as its equivalent regular wave (same mean square elevation and
+    heave velocity, :func:`~wdr_control.model.sea.equivalent_regular`) and its Stokes drift.
     ``current``: object with speed_mps, direction_rad (flowing toward), acts_on
-    ('float' | 'both') or None.  Deep-water dispersion omega = sqrt(g k) [assumption].
+    ('float' | 'both') or None.  ``wind``: speed_mps, direction_rad (blowing toward) or None.
+    Deep-water dispersion omega = sqrt(g k) [assumption].
     """
     env = np.zeros(len(ENV_NAMES))
-    if waves is not None and waves.height_m > 0:
-        k = 2 * math.pi / waves.length_m
-        env[ENV_IX["wave_amp_m"]] = waves.height_m / 2
-        env[ENV_IX["wave_number_radpm"]] = k
-        env[ENV_IX["wave_freq_rads"]] = math.sqrt(GRAVITY * k)
-        env[ENV_IX["wave_dir_rad"]] = waves.direction_rad
-        env[ENV_IX["thrust_ref_n"]] = P.mean_thrust_reference(waves.height_m, waves.length_m)
+    has_waves = waves is not None and (
+        getattr(waves, "significant_height_m", 0.0) > 0 if is_irregular(waves) else waves.height_m > 0
+    )
+    if has_waves:
+        comp = make_sea(waves)
+        A, om, beta = sea.equivalent_regular(comp)
+        env[ENV_IX["wave_amp_m"]] = A
+        env[ENV_IX["wave_number_radpm"]] = om**2 / GRAVITY
+        env[ENV_IX["wave_freq_rads"]] = om
+        env[ENV_IX["wave_dir_rad"]] = beta
+        env[ENV_IX["stokes_north_mps"]], env[ENV_IX["stokes_east_mps"]] = sea.stokes_drift(comp)
     if current is not None:
         env[ENV_IX["current_speed_mps"]] = current.speed_mps
         env[ENV_IX["current_dir_rad"]] = current.direction_rad
         env[ENV_IX["current_on_glider"]] = 1.0 if current.acts_on == "both" else 0.0
+    if wind is not None:
+        env[ENV_IX["wind_speed_mps"]] = wind.speed_mps
+        env[ENV_IX["wind_dir_rad"]] = wind.direction_rad
     return env
 
 
@@ -69,40 +114,67 @@ class WDRModel:
     xdot: ca.SX
     outputs: ca.SX
     mass_matrix_eff: ca.SX
+    #: the sea input (SEA_FIELDS x n_sea, flattened; empty for n_sea = 0)
+    sea: ca.SX = None  # type: ignore[assignment]
+    n_sea: int = 0
 
     nx = 12
 
+    @property
+    def inputs(self) -> list:
+        """The symbolic inputs of :attr:`f` and :attr:`output_fn`."""
+        return [self.x, self.delta, self.t, self.env] + ([self.sea] if self.n_sea else [])
+
+    @property
+    def input_names(self) -> list[str]:
+        return ["x", "delta", "t", "env"] + (["sea"] if self.n_sea else [])
+
     @cached_property
     def f(self) -> ca.Function:
-        """xdot = f(x, delta, t, env)."""
-        return ca.Function(
-            "wdr_f", [self.x, self.delta, self.t, self.env], [self.xdot], ["x", "delta", "t", "env"], ["xdot"]
-        )
+        """xdot = f(x, delta, t, env[, sea])."""
+        return ca.Function("wdr_f", self.inputs, [self.xdot], self.input_names, ["xdot"])
 
     @cached_property
     def output_fn(self) -> ca.Function:
-        """Named outputs (OUTPUT_NAMES) as a column, from (x, delta, t, env)."""
-        return ca.Function(
-            "wdr_y", [self.x, self.delta, self.t, self.env], [self.outputs], ["x", "delta", "t", "env"], ["y"]
-        )
+        """Named outputs (OUTPUT_NAMES) as a column, from (x, delta, t, env[, sea])."""
+        return ca.Function("wdr_y", self.inputs, [self.outputs], self.input_names, ["y"])
 
-    def rk4_expr(self, x, delta, t, env, dt):
+    def rk4_expr(self, x, delta, t, env, dt, sea_in=None):
         """One classical Runge-Kutta step of the model with the rudder held (any CasADi type)."""
-        return rk4(lambda x_, tt: self.f(x_, delta, tt, env), x, dt, t, t + dt / 2, t + dt)
+        extra = [sea_in] if self.n_sea else []
+        return rk4(lambda x_, tt: self.f(x_, delta, tt, env, *extra), x, dt, t, t + dt / 2, t + dt)
+
+
+def _components(sea_vec, n: int):
+    """Rows (a, omega, k, beta, phase) of a flattened sea input of n components."""
+    return [sea_vec[i * n : (i + 1) * n] for i in range(len(sea.SEA_FIELDS))]
+
+
+def _phase(k, om, beta, ph, p_n, p_e, v_n, v_e, t):
+    """Phase chi = k (p . d) - omega t + phase of each component at point p moving at v
+    (NED, m, m/s), and its rate along the path (-encounter frequency)."""
+    cb, sb = ca.cos(beta), ca.sin(beta)
+    chi = k * (p_n * cb + p_e * sb) - om * t + ph
+    chi_dot = k * (v_n * cb + v_e * sb) - om
+    return chi, chi_dot, cb, sb
 
 
 @memo(maxsize=16)
-def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
-    """Build (once per vehicle and variant) the symbolic model of Eqs. (1)-(49) with the
-    closure of :mod:`~wdr_control.model.hydrodynamics`.
+def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WDRModel:
+    """Build (once per vehicle, variant and sea size) the symbolic model of Eqs. (1)-(49)
+    with the closure of :mod:`~wdr_control.model.hydrodynamics`.
 
     Parameters
     ----------
     P : ModelParams
         The vehicle (SI units, radians).
     variant : str
-        ``"resolved"`` (float heave from a regular Airy wave, Sec. 4) or ``"averaged"``
-        (no heave, mean thrust: trim, linearisation, prediction).
+        ``"resolved"`` (float heave, orbital flow and thrust from the sea) or ``"averaged"``
+        (no heave or orbital flow; mean thrust, Stokes drift and wind: trim, linearisation,
+        prediction).
+    n_sea : int
+        0: the sea is the regular wave of ``env``; n > 0 (resolved only): the sea is an input
+        ``sea`` of n components (irregular seas, :mod:`~wdr_control.model.sea`).
 
     Returns
     -------
@@ -111,13 +183,16 @@ def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
     """
     if variant not in ("resolved", "averaged"):
         raise ValueError(f"variant must be 'resolved' or 'averaged', got {variant!r}")
+    if n_sea and variant != "resolved":
+        raise ValueError("a sea input needs the 'resolved' variant")
     x = ca.SX.sym("x", 12)
     delta = ca.SX.sym("delta")
     t = ca.SX.sym("t")
     env = ca.SX.sym("env", len(ENV_NAMES))
+    sea_vec = ca.SX.sym("sea", len(sea.SEA_FIELDS) * n_sea)
     acc = ca.SX.sym("a", 6)  # Eq. (1): a = [du, dv, dp, dq, drF, drG]
     xi, eta, phi, theta, psi_F, psi_G, u, v, p, q, r_F, r_G = (x[IX[n]] for n in STATE_NAMES)
-    A, k, om, beta_w, Vc, beta_c, c_on_G, T_ref = (env[ENV_IX[n]] for n in ENV_NAMES)
+    E = {n: env[ENV_IX[n]] for n in ENV_NAMES}
     dF, dG = P.d_F, P.d_G
 
     RFO = kin.R_FO(phi, theta, psi_G - psi_F)  # Eq. (2)
@@ -125,18 +200,37 @@ def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
     RNO = kin.R_NO(phi, theta, psi_G)  # Eq. (4)
     e = rotation_entries(RFO, RGO)
     r = kin.system_yaw_rate(phi, theta, q, r_G)  # Eq. (11)
+    RzF = kin.rot_z(psi_F)
 
-    # Float heave from a regular Airy wave at the float hinge [assumption, docs/model.md]
+    # The sea at the float hinge [assumption, docs/model.md]: Airy components, deep water
     pF_ned = ca.vertcat(xi, eta, 0) + RNO @ ca.vertcat(0, 0, -dF)  # Eq. (15)
     vF_ned_h = RNO @ ca.vertcat(u - q * dF, v + p * dF, 0)  # Eq. (6), w-part omitted
-    if variant == "resolved":
-        chi = k * (pF_ned[0] * ca.cos(beta_w) + pF_ned[1] * ca.sin(beta_w)) - om * t
-        chi_dot = k * (vF_ned_h[0] * ca.cos(beta_w) + vF_ned_h[1] * ca.sin(beta_w)) - om
-        zeta_F = -A * ca.cos(chi)  # NED down: elevation A cos(chi)
-        w_F = A * ca.sin(chi) * chi_dot  # d zeta_F / dt along the float's path
-        dw_F = A * ca.cos(chi) * chi_dot**2  # slowly varying encounter frequency
+    if n_sea:
+        a_w, om_w, k_w, b_w, ph_w = _components(sea_vec, n_sea)
     else:
-        chi, zeta_F, w_F, dw_F = None, 0 * A, 0 * A, 0 * A
+        a_w, om_w, k_w, b_w = (E[n] for n in ("wave_amp_m", "wave_freq_rads", "wave_number_radpm", "wave_dir_rad"))
+        ph_w = 0
+    chi, chi_dot, cb, sb = _phase(k_w, om_w, b_w, ph_w, pF_ned[0], pF_ned[1], vF_ned_h[0], vF_ned_h[1], t)
+    V2 = ca.sum1(ca.vec((a_w * chi_dot) ** 2))  # squared heave-velocity amplitude at encounter
+    A2 = ca.sum1(ca.vec(a_w**2))
+    orb_h = ca.vertcat(0, 0, 0)  # orbital velocity at the hinge (NED)
+    v_orb_clr = 0
+    if variant == "resolved":
+        elevation = ca.sum1(ca.vec(a_w * ca.cos(chi)))
+        zeta_F = -elevation  # NED down
+        w_F = ca.sum1(ca.vec(a_w * ca.sin(chi) * chi_dot))  # d zeta_F / dt along the float's path
+        dw_F = ca.sum1(ca.vec(a_w * ca.cos(chi) * chi_dot**2))  # slowly varying encounter frequency
+        u_orb = a_w * om_w * ca.cos(chi)
+        orb_h = ca.vertcat(ca.sum1(ca.vec(u_orb * cb)), ca.sum1(ca.vec(u_orb * sb)), 0)
+        # first-order wave yaw moment: the sway orbital velocity differs between the hinge
+        # and the centre of lateral resistance l behind it
+        l_c = P.float_hydro.lateral_center_aft
+        chi_c = chi - k_w * l_c * (ca.cos(psi_F) * cb + ca.sin(psi_F) * sb)
+        u_orb_c = a_w * om_w * ca.cos(chi_c)
+        orb_c = ca.vertcat(ca.sum1(ca.vec(u_orb_c * cb)), ca.sum1(ca.vec(u_orb_c * sb)), 0)
+        v_orb_clr = (RzF.T @ (orb_c - orb_h))[1]
+    else:
+        elevation, zeta_F, w_F, dw_F = 0 * t, 0 * t, 0 * t, 0 * t
 
     w = kin.heave_velocity(w_F, u, v, p, q, phi, theta, dF)  # Eq. (12)
     vF_O, vG_O = kin.hinge_velocities_O(u, v, w, p, q, dF, dG)  # Eq. (6)
@@ -148,19 +242,40 @@ def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
     aF = RFO @ aF_O
     aG = RGO @ aG_O
 
-    # Velocities relative to the current (Eq. 16 text), current flowing toward beta_c
+    # Velocities relative to the water (Eq. 16 text): current flowing toward beta_c, on the
+    # float also the surface Stokes drift and the orbital velocity of the waves
+    Vc, beta_c = E["current_speed_mps"], E["current_dir_rad"]
     c_ned = ca.vertcat(Vc * ca.cos(beta_c), Vc * ca.sin(beta_c), 0)
-    vFr = vF - kin.rot_z(psi_F).T @ c_ned
-    vGr = vG - c_on_G * (kin.rot_z(psi_G).T @ c_ned)
+    stokes = ca.vertcat(E["stokes_north_mps"], E["stokes_east_mps"], 0)
+    vFr = vF - RzF.T @ (c_ned + stokes + orb_h)
+    vGr = vG - E["current_on_glider"] * (kin.rot_z(psi_G).T @ c_ned)
+    Vw, beta_a = E["wind_speed_mps"], E["wind_dir_rad"]
+    wind_rel = RzF.T @ ca.vertcat(Vw * ca.cos(beta_a), Vw * ca.sin(beta_a), 0) - vF
 
-    F_f, N_f = float_forces(P, vFr, r_F, aF)
-    N_f = N_f - P.added_yaw * P.Iz_F * drF
+    X_f, Y_f, N_f = float_forces(P, vFr, r_F, aF, drF, v_orb_clr)
+    X_a, Y_a, N_a = wind_forces(P, wind_rel, r_F)
+    X_F, Y_F = X_f + X_a, Y_f + Y_a
+    N_F = N_f + N_a - P.added_yaw * P.Iz_F * drF
     F_g, N_g = glider_forces(P, vGr, r_G, aG)
     N_g = N_g - P.added_yaw * P.Iz_G * drG
-    f_hyd = assemble(P, RFO, RGO, F_f, N_f, F_g, N_g)  # Eqs. (37)-(39)
+    X_r, Y_r, N_r = rudder_forces(P, delta, vGr, r_G)  # Eq. (45)
+    T = foil_thrust(P, V2, A2, vGr[0])
+    if variant == "resolved" and P.thrust_pulse == "heave_squared":
+        T = T * 2 * w_F**2 / (V2 + 1e-12)  # same mean, pulsed with the heave velocity
+    G_ctl = ca.vertcat(T + X_r, Y_r, 0)
+
+    # Z^F: the vertical force that keeps the float on the prescribed surface, from the heave
+    # row of the system (along z_0): m (dw - u q + v p) = sum of the z_0 components
+    a_z = dw - u * q + v * p
+    W_F, W_G = ca.vertcat(0, 0, -P.W), ca.vertcat(0, 0, P.W)  # Eqs. (40)-(41)
+    zO_glider = (RGO.T @ (F_g + G_ctl + W_G))[2]
+    zO_other = (RFO.T @ (ca.vertcat(X_F, Y_F, 0) + W_F))[2] + zO_glider
+    Z_F = (P.m * a_z - zO_other) / RFO[2, 2]
+    # umbilical tension: the z_0 row of the glider alone (particle at its hinge)
+    tension = zO_glider - P.m_G * (a_z - dG * (p**2 + q**2))
+
+    f_hyd = assemble(P, RFO, RGO, ca.vertcat(X_F, Y_F, Z_F), N_F, F_g, N_g)  # Eqs. (37)-(39)
     f_g = restoring(P, RFO, RGO)  # Eqs. (40)-(43)
-    X_r, Y_r, N_r = rudder_forces(P, delta, vGr[0])  # Eq. (45)
-    T = thrust(P, T_ref, vGr[0], chi)
     tau = control(P, RFO, RGO, T + X_r, Y_r, N_r)  # Eq. (44)
 
     nu = ca.vertcat(u, v, p, q, r_F, r_G)
@@ -179,7 +294,9 @@ def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
     dpos = kin.position_rates(phi, theta, psi_G, u, v, w)  # Eq. (15)
     xdot = ca.vertcat(dpos[0], dpos[1], dphi, dtheta, r_F, r_G, accel)
 
-    vF_ned = kin.rot_z(psi_F) @ vF
+    vF_ned = RzF @ vF
+    inflow, _ = rudder_inflow_angle(P, vGr, r_G)
+    Z_F_sol, tension_sol = ca.substitute([Z_F, tension], [acc], [accel])
     outputs = ca.vertcat(
         psi_F,
         psi_G,
@@ -202,5 +319,9 @@ def build_model(P: ModelParams, variant: str = "resolved") -> WDRModel:
         w,
         vFr[0],
         vGr[0],
+        elevation,
+        tension_sol,
+        inflow,
+        Z_F_sol,
     )
-    return WDRModel(P, variant, x, delta, t, env, xdot, outputs, M_eff)
+    return WDRModel(P, variant, x, delta, t, env, xdot, outputs, M_eff, sea_vec, n_sea)

@@ -9,6 +9,8 @@ The environment (waves, current, thrust) and the vehicle's scalar coefficients
 (:data:`~wdr_control.model.params.RUNTIME_FIELDS`, a vector ``theta``) are runtime inputs of
 the compiled functions: one build serves every sea state and every ``[plant.scale]``
 mismatch of a vehicle (only its thrust table, options, variant and ``dt`` are compiled in).
+An irregular sea is one more runtime input, ``sea`` (its components, zero-padded to a fixed
+``n_sea``): one build serves every spectrum, height, period and seed.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..model import ENV_NAMES, ModelParams, build_model
+from ..model.sea import SEA_FIELDS
 from ..model.params import RUNTIME_FIELDS, runtime_values, structure, with_runtime
 from ..numerics.compile_cache import compile_function
 from ..numerics.memo import memo
@@ -50,23 +53,26 @@ class _CompiledPlant:
     """The compiled functions of one vehicle *structure* (:func:`structure`), variant and dt,
     with ``theta`` (:data:`RUNTIME_FIELDS`) as their last input."""
 
-    def __init__(self, S: ModelParams, variant: str, dt: float):
+    def __init__(self, S: ModelParams, variant: str, dt: float, n_sea: int = 0):
         theta = ca.SX.sym("theta", len(RUNTIME_FIELDS))
         Ps = with_runtime(S, [theta[i] for i in range(len(RUNTIME_FIELDS))])
-        model = build_model.__wrapped__(Ps, variant)  # symbolic coefficients: not memoised
+        model = build_model.__wrapped__(Ps, variant, n_sea)  # symbolic coefficients: not memoised
+        self.n_sea = n_sea
         xa = ca.SX.sym("xa", NXA)
         cmd = ca.SX.sym("cmd")
         env = model.env
+        sea = [model.sea] if n_sea else []
         x, d, t = xa[:NX], xa[NX], xa[NX + 1]
         d_new = rudder_after_step(Ps, d, cmd, dt)
-        f = ca.Function("wdr_f_theta", [model.x, model.delta, model.t, env, theta], [model.xdot])
-        x_new = rk4(lambda x_, tt: f(x_, d_new, tt, env, theta), x, dt, t, t + dt / 2, t + dt)
-        self._step = ca.Function("wdr_plant_step_theta", [xa, cmd, env, theta], [ca.vertcat(x_new, d_new, t + dt)])
+        f = ca.Function("wdr_f_theta", [*model.inputs, theta], [model.xdot])
+        x_new = rk4(lambda x_, tt: f(x_, d_new, tt, env, *sea, theta), x, dt, t, t + dt / 2, t + dt)
+        self._step = ca.Function("wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [ca.vertcat(x_new, d_new, t + dt)])
+        sfx = f"_sea{n_sea}" if n_sea else ""
         self._out_sx = ca.Function(
-            "wdr_y_theta",
-            [model.x, model.delta, model.t, env, theta],
+            f"wdr_y_theta{sfx}",
+            [*model.inputs, theta],
             [model.outputs],
-            ["x", "delta", "t", "env", "theta"],
+            [*model.input_names, "theta"],
             ["y"],
         )
         self.outputs = compile_function(self._out_sx)
@@ -77,45 +83,58 @@ class _CompiledPlant:
             xa = ca.MX.sym("xa", NXA)
             cmd = ca.MX.sym("cmd")
             env = ca.MX.sym("env", len(ENV_NAMES))
+            sea = [ca.MX.sym("sea", len(SEA_FIELDS) * self.n_sea)] if self.n_sea else []
             th = ca.MX.sym("theta", len(RUNTIME_FIELDS))
-            X = self._step.mapaccum("acc", n)(xa, cmd, env, th)
-            y = self._out_sx(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env, th)
-            fn = ca.Function(f"wdr_block{n}", [xa, cmd, env, th], [X, y])
+            X = self._step.mapaccum("acc", n)(xa, cmd, env, *sea, th)
+            y = self._out_sx(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env, *sea, th)
+            sfx = f"_sea{self.n_sea}" if self.n_sea else ""
+            fn = ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, th], [X, y])
             self._blocks[n] = compile_function(fn)
         return self._blocks[n]
 
 
 @memo(maxsize=8)
-def _compiled(S: ModelParams, variant: str, dt: float) -> _CompiledPlant:
-    return _CompiledPlant(S, variant, dt)
+def _compiled(S: ModelParams, variant: str, dt: float, n_sea: int = 0) -> _CompiledPlant:
+    return _CompiledPlant(S, variant, dt, n_sea)
 
 
 class Plant:
-    """Compiled plant functions for one (vehicle, variant, dt); get one with :meth:`get`.
+    """Compiled plant functions for one (vehicle, variant, dt, sea size); get one with
+    :meth:`get`.
 
     The compiled code is shared by every vehicle of the same :func:`structure`; this object
-    holds the vehicle's coefficients ``theta`` and passes them on each call."""
+    holds the vehicle's coefficients ``theta`` and the sea input (``n_sea > 0``: set it with
+    :meth:`set_sea`) and passes them on each call."""
 
-    def __init__(self, P: ModelParams, variant: str, dt: float):
-        self.P, self.variant, self.dt = P, variant, dt
-        self._c = _compiled(structure(P), variant, round(dt, 12))
+    def __init__(self, P: ModelParams, variant: str, dt: float, n_sea: int = 0):
+        self.P, self.variant, self.dt, self.n_sea = P, variant, dt, n_sea
+        self._c = _compiled(structure(P), variant, round(dt, 12), n_sea)
         self.theta = runtime_values(P)
-        self._blocks: dict[int, _Buffered] = {}
+        self.sea = np.zeros(len(SEA_FIELDS) * n_sea)
+        self._blocks: dict[int, _Bound] = {}
         self._maps: dict[int, _Buffered] = {}
 
     @staticmethod
-    def get(P: ModelParams, variant: str, dt: float) -> Plant:
-        """The (memoised) plant of a vehicle, variant and step ``dt`` (s)."""
-        return _plant(P, variant, round(dt, 12))
+    def get(P: ModelParams, variant: str, dt: float, n_sea: int = 0) -> Plant:
+        """The (memoised) plant of a vehicle, variant, step ``dt`` (s) and sea size (0: the
+        regular wave of the environment vector; n: an irregular sea of n components)."""
+        return _plant(P, variant, round(dt, 12), n_sea)
+
+    def set_sea(self, sea: np.ndarray) -> None:
+        """The sea input (:func:`~wdr_control.model.wdr.sea_input`) of the next calls."""
+        self.sea[...] = np.asarray(sea, float).ravel()
+
+    def _extra(self):
+        return [self.sea, self.theta] if self.n_sea else [self.theta]
 
     def outputs(self, x, delta, t, env):
         """Model outputs (OUTPUT_NAMES) at one state."""
-        return self._c.outputs(x, delta, t, env, self.theta)
+        return self._c.outputs(x, delta, t, env, *self._extra())
 
     def block(self, n: int) -> _Bound:
         """``(xa, cmd, env) -> (trajectory NXA x n, outputs at the end)``: n plant steps."""
         if n not in self._blocks:
-            self._blocks[n] = _Bound(_Buffered(self._c.block(n)), self.theta)
+            self._blocks[n] = _Bound(_Buffered(self._c.block(n)), self._extra())
         return self._blocks[n]
 
     def outputs_over(self, traj: np.ndarray, env: np.ndarray) -> np.ndarray:
@@ -123,22 +142,22 @@ class Plant:
         n = traj.shape[1]
         if n not in self._maps:
             self._maps[n] = _Buffered(self._c.outputs.map(n))
-        return self._maps[n](traj[:NX], traj[NX], traj[NX + 1], env, self.theta)[0].copy()
+        return self._maps[n](traj[:NX], traj[NX], traj[NX + 1], env, *self._extra())[0].copy()
 
 
 @memo(maxsize=8)
-def _plant(P: ModelParams, variant: str, dt: float) -> Plant:
-    return Plant(P, variant, dt)
+def _plant(P: ModelParams, variant: str, dt: float, n_sea: int = 0) -> Plant:
+    return Plant(P, variant, dt, n_sea)
 
 
 class _Bound:
-    """A buffered block with the vehicle's ``theta`` appended to every call."""
+    """A buffered block with the plant's runtime inputs (sea, ``theta``) appended to every call."""
 
-    def __init__(self, fn: _Buffered, theta: np.ndarray):
-        self.fn, self.theta = fn, theta
+    def __init__(self, fn: _Buffered, extra: list):
+        self.fn, self.extra = fn, extra
 
     def __call__(self, xa, cmd, env):
-        return self.fn(xa, cmd, env, self.theta)
+        return self.fn(xa, cmd, env, *self.extra)
 
 
 class _Buffered:

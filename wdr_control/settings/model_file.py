@@ -32,6 +32,7 @@ def _body(r: TableReader | None) -> BodyHydro:
         lateral_center_aft=r.number("lateral_center_aft_m", 0.0, unit="m"),
         yaw_linear=r.number("yaw_linear_nmsprad", 0.0, **nn, unit="N m s/rad"),
         yaw_quadratic=r.number("yaw_quadratic_nms2prad2", 0.0, **nn, unit="N m s^2/rad^2"),
+        sideslip_moment=r.number("sideslip_moment_kg", 0.0, **nn, unit="kg"),
     )
     r.finish()
     return b
@@ -137,9 +138,10 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
         a_h = am.number("horizontal_ratio", 0.1, nonnegative=True)
         a_v = am.number("vertical_ratio", 2.1, nonnegative=True)
         a_y = am.number("yaw_ratio", 0.0, nonnegative=True)
+        a_s = am.number("float_sway_ratio", a_h, nonnegative=True)
         am.finish()
     else:
-        a_h, a_v, a_y = 0.1, 2.1, 0.0
+        a_h, a_v, a_y, a_s = 0.1, 2.1, 0.0, 0.1
 
     hy = top.table("hydro", required=True)
     fl = _body(hy.table("float", required=True))
@@ -153,10 +155,12 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     arm = rd.number("arm_m", required=True, **pos, unit="m")
     dmax = rd.number("max_angle_deg", 30.0, positive=True, max=90.0, unit="deg")
     rmax = rd.number("max_rate_deg_s", 10.0, positive=True, unit="deg/s")
+    stall = rd.number("stall_angle_deg", 40.0, positive=True, max=90.0, unit="deg")
     rd.finish()
 
     th = top.table("thrust", required=True)
     H_ref = th.number("reference_height_m", 0.2, **pos, unit="m")
+    lam_ref = th.number("reference_length_m", 8.0, **pos, unit="m")
     lens = th.raw("wave_lengths_m")
     umbs = th.raw("umbilical_lengths_m")
     tab = th.raw("table_n")
@@ -188,6 +192,17 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     pulse = th.string("pulse", "mean", choices=("mean", "heave_squared"))
     th.finish()
 
+    wa = top.table("windage")
+    windage = {}
+    if wa is not None:
+        windage = dict(
+            air_density=wa.number("air_density_kgm3", 1.225, **pos, unit="kg/m^3"),
+            windage_surge=wa.number("surge_area_m2", 0.0, nonnegative=True, unit="m^2"),
+            windage_sway=wa.number("sway_area_m2", 0.0, nonnegative=True, unit="m^2"),
+            windage_aft=wa.number("center_of_effort_aft_m", 0.0, unit="m"),
+        )
+        wa.finish()
+
     op = top.table("options")
     opts = {}
     if op is not None:
@@ -202,10 +217,11 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     # fmt: off
     return ModelParams(
         name=name, path=str(path), m_F=m_F, m_G=m_G, x_F=x_F, Iz_F=Iz_F, Iz_G=Iz_G, W=W, L=L, S=S, rho=rho,
-        added_horizontal=a_h, added_vertical=a_v, added_yaw=a_y, float_hydro=fl, glider_hydro=gl, CL_slope=CL,
+        added_horizontal=a_h, added_vertical=a_v, added_yaw=a_y, added_sway_float=a_s, float_hydro=fl, glider_hydro=gl, CL_slope=CL,
         CD0=CD0, CD2=CD2, rudder_arm=arm, rudder_max=math.radians(dmax), rudder_rate_max=math.radians(rmax),
+        rudder_stall=math.radians(stall), thrust_lambda_ref=lam_ref,
         thrust_H_ref=H_ref, thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
-        thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, **opts
+        thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, **windage, **opts
     )
     # fmt: on
 

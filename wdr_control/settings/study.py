@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..model import ModelParams
+from ..model import GRAVITY, ModelParams
+from ..model.sea import SEA_MAX
 from .locate import resolve_named_file, shipped_file
 from .model_file import load_model_file
 from .toml_reader import TableReader, check_name, read_toml
@@ -68,9 +69,25 @@ class Setpoint:
 
 @dataclass(frozen=True)
 class Waves:
+    """Regular waves (``spectrum = "regular"``: height_m, length_m) or an irregular sea
+    (JONSWAP / Pierson-Moskowitz: height_m = significant height, length_m = peak wave length)."""
+
     height_m: float
     length_m: float
-    direction_rad: float  # direction the waves travel toward, clockwise from north
+    direction_rad: float  # direction the waves travel toward, clockwise from north (mean direction)
+    spectrum: str = "regular"  # "regular" | "jonswap" | "pierson-moskowitz"
+    significant_height_m: float = 0.0
+    peak_period_s: float = 0.0
+    gamma: float = 3.3  # JONSWAP peak enhancement (1 for Pierson-Moskowitz)
+    spreading_rad: float = 0.0  # directional standard deviation of the cos-2s spreading
+    components: int = 0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Wind:
+    speed_mps: float
+    direction_rad: float  # direction it blows toward, clockwise from north
 
 
 @dataclass(frozen=True)
@@ -160,6 +177,7 @@ class Study:
     #: the true vehicle the plant simulates (``[plant]``); ``model`` is the controllers' design model
     plant_model: ModelParams | None = None
     criteria: Criteria = Criteria()
+    wind: Wind | None = None
 
     def __post_init__(self):
         if self.plant_model is None:
@@ -254,6 +272,50 @@ def _setpoint(r: TableReader | None) -> Setpoint | None:
     return Setpoint(target=target, schedule=tuple((t, math.radians(h)) for t, h in sched))
 
 
+SPECTRA = ("regular", "jonswap", "pierson-moskowitz")
+
+
+def _waves(wr: TableReader | None) -> Waves | None:
+    """The ``[waves]`` table: a regular wave or a spectrum (None for calm water)."""
+    if wr is None:
+        return None
+    spectrum = wr.string("spectrum", "regular", choices=SPECTRA)
+    wd = wr.number("direction_deg", 0.0, min=-3600.0, max=3600.0, unit="deg")
+    if spectrum == "regular":
+        h = wr.number("height_m", required=True, nonnegative=True, max=MAX_WAVE_HEIGHT_M, unit="m")
+        lam = wr.number("length_m", required=True, min=1.0, max=500.0, unit="m")
+        wr.finish()
+        if h / lam > MAX_STEEPNESS:
+            raise wr.error(
+                "height_m",
+                f"wave steepness H/length = {h:g}/{lam:g} = {h / lam:.3f} exceeds the breaking limit "
+                f"{MAX_STEEPNESS:.3f} (1/7): no regular wave of that shape exists",
+            )
+        return Waves(h, lam, math.radians(wd)) if h > 0 else None
+    hs = wr.number("significant_height_m", required=True, nonnegative=True, max=MAX_WAVE_HEIGHT_M, unit="m")
+    tp = wr.number("peak_period_s", required=True, min=1.0, max=30.0, unit="s")
+    gamma = 1.0
+    if spectrum == "jonswap":
+        gamma = wr.number("gamma", 3.3, min=1.0, max=10.0)
+    spread = wr.number("spreading_deg", 0.0, min=0.0, max=80.0, unit="deg")
+    n = wr.integer("components", 100, min=1, max=SEA_MAX)
+    seed = wr.integer("seed", 1, min=0)
+    wr.finish()
+    lam = GRAVITY * tp**2 / (2 * math.pi)
+    if hs / lam > MAX_STEEPNESS:
+        raise wr.error(
+            "significant_height_m",
+            f"significant steepness Hs/peak length = {hs:g}/{lam:.2f} = {hs / lam:.3f} exceeds the breaking "
+            f"limit {MAX_STEEPNESS:.3f} (1/7)",
+        )
+    if hs == 0:
+        return None
+    # fmt: off
+    return Waves(hs, lam, math.radians(wd), spectrum=spectrum, significant_height_m=hs, peak_period_s=tp,
+                 gamma=gamma, spreading_rad=math.radians(spread), components=n, seed=seed)
+    # fmt: on
+
+
 def load_study(path: str | Path) -> Study:
     """Read and check a study file (see ``studies/default.toml``)."""
     path = Path(path)
@@ -279,20 +341,14 @@ def load_study(path: str | Path) -> Study:
             f"(limit {MAX_RUN_BYTES / 2**30:.0f} GiB); shorten it or raise dt_s / record_dt_s",
         )
 
-    waves = None
-    wr = top.table("waves")
-    if wr is not None:
-        h = wr.number("height_m", required=True, nonnegative=True, max=MAX_WAVE_HEIGHT_M, unit="m")
-        lam = wr.number("length_m", required=True, min=1.0, max=500.0, unit="m")
-        wd = wr.number("direction_deg", 0.0, min=-3600.0, max=3600.0, unit="deg")
-        wr.finish()
-        if h / lam > MAX_STEEPNESS:
-            raise wr.error(
-                "height_m",
-                f"wave steepness H/length = {h:g}/{lam:g} = {h / lam:.3f} exceeds the breaking limit "
-                f"{MAX_STEEPNESS:.3f} (1/7): no regular wave of that shape exists",
-            )
-        waves = Waves(h, lam, math.radians(wd)) if h > 0 else None
+    waves = _waves(top.table("waves"))
+    wind = None
+    wi = top.table("wind")
+    if wi is not None:
+        ws = wi.number("speed_mps", required=True, nonnegative=True, max=40.0, unit="m/s")
+        wdir = wi.number("direction_deg", 0.0, min=-3600.0, max=3600.0, unit="deg")
+        wi.finish()
+        wind = Wind(ws, math.radians(wdir)) if ws > 0 else None
 
     current = None
     cr = top.table("current")
@@ -340,7 +396,7 @@ def load_study(path: str | Path) -> Study:
     return Study(
         name=name, path=str(path), model=model, duration_s=duration, dt_s=dt, waves=waves, current=current,
         initial=initial, setpoint=setpoint, controllers=specs, sensors=sensors, record_dt_s=record_dt,
-        plant_model=plant_model, criteria=criteria,
+        plant_model=plant_model, criteria=criteria, wind=wind,
     )
     # fmt: on
 
