@@ -7,7 +7,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wdr_control.model import ENV_NAMES, IX, OUTPUT_NAMES, build_model, make_env
+from wdr_control.model import ENV_IX, ENV_NAMES, IX, OUTPUT_NAMES, build_model, make_env
+from wdr_control.linear import trim
+from wdr_control.model.hydrodynamics import foil_thrust
 from wdr_control.plant.compiled_plant import plant_step
 
 from .conftest import shipped_model
@@ -20,9 +22,11 @@ def P():
     return shipped_model()
 
 
-def run(P, variant, x0, rudder_deg, T, H=0.2, lam=8.0, current=None, dt=0.05):
+def run(P, variant, x0, rudder_deg, T, H=0.2, lam=8.0, current=None, dt=0.05, stokes=True):
     M = build_model(P, variant)
     env = make_env(P, NS(height_m=H, length_m=lam, direction_rad=0.0), current)
+    if not stokes:  # the Stokes drift is a float-only current along the waves
+        env[ENV_IX["stokes_north_mps"]] = env[ENV_IX["stokes_east_mps"]] = 0.0
     n = int(round(T / dt))
     F = plant_step(P, variant, dt).mapaccum("acc", n)
     xa = np.concatenate([x0, [math.radians(rudder_deg), 0.0]])
@@ -60,11 +64,12 @@ def test_forward_thrust_gives_positive_pitch_and_speed(P):
 
 
 def test_heading_offset_decays_with_zero_rudder(P):
-    """The float weathervanes towards the glider heading (docs/model.md R6.3-16)."""
+    """The float weathervanes towards the glider heading (docs/model.md R6.3-16); without
+    current (the Stokes drift, a float-only current, would set a bias, R6.3-16)."""
     x0 = np.zeros(12)
     x0[IX["u"]] = 0.3
     x0[IX["psi_G"]] = math.radians(20)
-    tr, y = run(P, "resolved", x0, 0.0, 200.0)
+    tr, y = run(P, "resolved", x0, 0.0, 200.0, stokes=False)
     d = np.degrees(tr[IX["psi_G"]] - tr[IX["psi_F"]])
     assert abs(d[-1]) < 0.5
     assert np.max(np.abs(d[len(d) // 2 :])) < 2.0
@@ -104,7 +109,14 @@ def test_averaged_matches_resolved_mean_speed(P):
 def test_thrust_table_and_scaling(P):
     assert P.table_thrust(8.0) == pytest.approx(17.51)
     assert P.table_thrust(7.0, 3.0) == pytest.approx(np.mean([16.12, 16.86, 16.75, 17.51]), rel=1e-9)
-    assert P.mean_thrust_reference(0.4, 8.0) == pytest.approx(4 * 17.51)
+    # the foil law: T = eta(w_e) V^2 at the operating speed; twice the heave velocity at the
+    # same encounter frequency (twice the height) gives four times the thrust
+    k = 2 * math.pi / 8.0
+    w_e = math.sqrt(9.81 * k) - k * P.thrust_u_op  # Table 2's wave at 0.3 m/s, following
+    T1 = float(foil_thrust(P, (0.1 * w_e) ** 2, 0.1**2, P.thrust_u_op))
+    T2 = float(foil_thrust(P, (0.2 * w_e) ** 2, 0.2**2, 2 * P.thrust_u_op))
+    assert T1 == pytest.approx(17.51, rel=1e-6)
+    assert T2 == pytest.approx(4 * 17.51, rel=1e-6)
 
 
 def test_steady_mean_thrust_matches_table2_within_5_percent(P):
@@ -114,10 +126,13 @@ def test_steady_mean_thrust_matches_table2_within_5_percent(P):
 
 
 def test_current_on_float_only_offsets_float_heading(P):
+    """Holding the glider heading under a beam current on the float takes a rudder (the
+    glider's rudder sees the sideslip the float's drift imposes) and yaws the float off."""
     cur = NS(speed_mps=0.1, direction_rad=math.radians(90), acts_on="float")
-    tr, _ = run(P, "averaged", np.zeros(12), 0.0, 300.0, current=cur)
-    d = np.degrees(tr[IX["psi_G"], -1] - tr[IX["psi_F"], -1])
+    T = trim(P, make_env(P, NS(height_m=0.2, length_m=8.0, direction_rad=0.0), cur), 0.0)
+    d = math.degrees(T.heading_difference_rad)
     assert abs(d) > 1.0  # a beam current on the float yaws it off the glider heading
+    assert abs(math.degrees(T.delta)) > 0.5  # and needs a mean rudder
 
 
 def test_options_change_the_model(P):

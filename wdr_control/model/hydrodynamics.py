@@ -30,7 +30,7 @@ def interp_clamped(xs, ys, x):
     return y
 
 
-def float_forces(P: ModelParams, vel_r, r_F, acc, dr_F, v_orb_clr=0.0):
+def float_forces(P: ModelParams, vel_r, r_F, acc, dr_F, v_orb_clr=0.0, u_orb_sq=0.0):
     """Float X^F, Y^F, N^F about the hinge (the vertical force Z^F is the constraint force of
     the prescribed heave, computed in :func:`~wdr_control.model.wdr.build_model`).
 
@@ -38,6 +38,9 @@ def float_forces(P: ModelParams, vel_r, r_F, acc, dr_F, v_orb_clr=0.0):
     the wave-resolved variant, the orbital velocity at the hinge; float frame, m/s).
     v_orb_clr: sway orbital velocity at the centre of lateral resistance minus the one at
     the hinge (m/s): the first-order wave yaw moment of a float in oblique seas.
+    u_orb_sq: squared amplitude of the surge orbital velocity (m^2/s^2) in the wave-averaged
+    variant, where the orbital flow is not resolved: its mean effect on the quadratic surge
+    drag, mean((U + u_a cos)|U + u_a cos|) = U^2 + u_a^2 / 2 for U >= u_a (sign of U kept).
     acc: [du, dv, dw] hinge acceleration (float frame, m/s^2); dr_F yaw acceleration (rad/s^2).
     Lateral resistance and the sway added mass act at a point l = lateral_center_aft behind
     the hinge, so the moment about the hinge is N = -l Y_c: a sideslip v > 0 (flow from
@@ -50,7 +53,9 @@ def float_forces(P: ModelParams, vel_r, r_F, acc, dr_F, v_orb_clr=0.0):
     l = h.lateral_center_aft
     v_c = vel_r[1] - v_orb_clr - l * r_F
     Y_c = _damp(h.sway_linear, h.sway_quadratic, v_c) - a_y * (acc[1] - l * dr_F)
-    X = _damp(h.surge_linear, h.surge_quadratic, vel_r[0]) - a_x * acc[0]
+    U = vel_r[0]
+    X = _damp(h.surge_linear, h.surge_quadratic, U) - h.surge_quadratic * u_orb_sq / 2 * U / ca.sqrt(U**2 + 1e-4)
+    X = X - a_x * acc[0]
     N = -l * Y_c - h.yaw_linear * r_F - h.yaw_quadratic * ca.fabs(r_F) * r_F
     return X, Y_c, N
 

@@ -68,6 +68,7 @@ class ModelParams:
     thrust_speed_k: float
     thrust_pulse: str
     thrust_lambda_ref: float = 8.0  # m, wave length at which the operating speed applies (with thrust_H_ref)
+    averaged_orbital_ratio: float = 0.0  # relative / orbital surge flow amplitude at the float (averaged variant)
     air_density: float = 1.225  # kg/m^3
     windage_surge: float = 0.0  # m^2, C_D A of the float above water, head-on
     windage_sway: float = 0.0  # m^2, C_D A of the float above water, broadside
@@ -110,7 +111,6 @@ class ModelParams:
         return float(np.interp(lam, self.thrust_lengths, col))
 
 
-
 # -- runtime parameters of compiled functions --------------------------------------------
 # The plant is compiled once per *structure* of the vehicle (thrust table, options) and takes
 # the scalar coefficients below as a runtime vector ``theta``, so that a sweep over plant
@@ -119,9 +119,7 @@ class ModelParams:
 _BODY_FIELDS = tuple(f for f in BodyHydro.__dataclass_fields__)
 #: The scalar coefficients of ModelParams passed to the compiled plant at run time (``theta``).
 RUNTIME_FIELDS: tuple[str, ...] = tuple(
-    f
-    for f, fd in ModelParams.__dataclass_fields__.items()
-    if fd.type == "float"
+    f for f, fd in ModelParams.__dataclass_fields__.items() if fd.type == "float"
 ) + tuple(f"{body}.{f}" for body in ("float_hydro", "glider_hydro") for f in _BODY_FIELDS)
 
 

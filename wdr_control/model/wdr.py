@@ -13,7 +13,6 @@ Variants: ``"resolved"`` (float heave from a regular Airy wave, Sec. 4) and ``"a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -215,6 +214,10 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     A2 = ca.sum1(ca.vec(a_w**2))
     orb_h = ca.vertcat(0, 0, 0)  # orbital velocity at the hinge (NED)
     v_orb_clr = 0
+    # averaged variant: squared amplitude of the surge flow relative to the float that the
+    # orbital velocity causes (mean drag effect; the float follows part of the orbit)
+    u_orb = a_w * om_w * (ca.cos(psi_F) * cb + ca.sin(psi_F) * sb) * P.averaged_orbital_ratio
+    u_orb_sq = ca.sum1(ca.vec(u_orb**2))
     if variant == "resolved":
         elevation = ca.sum1(ca.vec(a_w * ca.cos(chi)))
         zeta_F = -elevation  # NED down
@@ -229,6 +232,7 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
         u_orb_c = a_w * om_w * ca.cos(chi_c)
         orb_c = ca.vertcat(ca.sum1(ca.vec(u_orb_c * cb)), ca.sum1(ca.vec(u_orb_c * sb)), 0)
         v_orb_clr = (RzF.T @ (orb_c - orb_h))[1]
+        u_orb_sq = 0
     else:
         elevation, zeta_F, w_F, dw_F = 0 * t, 0 * t, 0 * t, 0 * t
 
@@ -252,7 +256,7 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     Vw, beta_a = E["wind_speed_mps"], E["wind_dir_rad"]
     wind_rel = RzF.T @ ca.vertcat(Vw * ca.cos(beta_a), Vw * ca.sin(beta_a), 0) - vF
 
-    X_f, Y_f, N_f = float_forces(P, vFr, r_F, aF, drF, v_orb_clr)
+    X_f, Y_f, N_f = float_forces(P, vFr, r_F, aF, drF, v_orb_clr, u_orb_sq)
     X_a, Y_a, N_a = wind_forces(P, wind_rel, r_F)
     X_F, Y_F = X_f + X_a, Y_f + Y_a
     N_F = N_f + N_a - P.added_yaw * P.Iz_F * drF

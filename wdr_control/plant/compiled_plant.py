@@ -19,8 +19,8 @@ import casadi as ca
 import numpy as np
 
 from ..model import ENV_NAMES, ModelParams, build_model
-from ..model.sea import SEA_FIELDS
 from ..model.params import RUNTIME_FIELDS, runtime_values, structure, with_runtime
+from ..model.sea import SEA_FIELDS
 from ..numerics.compile_cache import compile_function
 from ..numerics.memo import memo
 from ..numerics.rk4 import rk4
@@ -66,7 +66,9 @@ class _CompiledPlant:
         d_new = rudder_after_step(Ps, d, cmd, dt)
         f = ca.Function("wdr_f_theta", [*model.inputs, theta], [model.xdot])
         x_new = rk4(lambda x_, tt: f(x_, d_new, tt, env, *sea, theta), x, dt, t, t + dt / 2, t + dt)
-        self._step = ca.Function("wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [ca.vertcat(x_new, d_new, t + dt)])
+        self._step = ca.Function(
+            "wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [ca.vertcat(x_new, d_new, t + dt)]
+        )
         sfx = f"_sea{n_sea}" if n_sea else ""
         self._out_sx = ca.Function(
             f"wdr_y_theta{sfx}",

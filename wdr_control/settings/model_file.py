@@ -146,6 +146,7 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     hy = top.table("hydro", required=True)
     fl = _body(hy.table("float", required=True))
     gl = _body(hy.table("glider", required=True))
+    orb_ratio = hy.number("averaged_orbital_ratio", 0.0, min=0.0, max=1.0)
     hy.finish()
 
     rd = top.table("rudder", required=True)
@@ -219,7 +220,7 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
         name=name, path=str(path), m_F=m_F, m_G=m_G, x_F=x_F, Iz_F=Iz_F, Iz_G=Iz_G, W=W, L=L, S=S, rho=rho,
         added_horizontal=a_h, added_vertical=a_v, added_yaw=a_y, added_sway_float=a_s, float_hydro=fl, glider_hydro=gl, CL_slope=CL,
         CD0=CD0, CD2=CD2, rudder_arm=arm, rudder_max=math.radians(dmax), rudder_rate_max=math.radians(rmax),
-        rudder_stall=math.radians(stall), thrust_lambda_ref=lam_ref,
+        rudder_stall=math.radians(stall), thrust_lambda_ref=lam_ref, averaged_orbital_ratio=orb_ratio,
         thrust_H_ref=H_ref, thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
         thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, **windage, **opts
     )
