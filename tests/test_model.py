@@ -7,8 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wdr_control.model import ENV_IX, ENV_NAMES, IX, OUTPUT_NAMES, build_model, make_env
 from wdr_control.linear import trim
+from wdr_control.model import ENV_IX, ENV_NAMES, IX, OUTPUT_NAMES, build_model, make_env
 from wdr_control.model.hydrodynamics import foil_thrust
 from wdr_control.plant.compiled_plant import plant_step
 
@@ -115,8 +115,8 @@ def test_thrust_table_and_scaling(P):
     w_e = math.sqrt(9.81 * k) - k * P.thrust_u_op  # Table 2's wave at 0.3 m/s, following
     T1 = float(foil_thrust(P, (0.1 * w_e) ** 2, 0.1**2, P.thrust_u_op))
     T2 = float(foil_thrust(P, (0.2 * w_e) ** 2, 0.2**2, 2 * P.thrust_u_op))
-    assert T1 == pytest.approx(17.51, rel=1e-6)
-    assert T2 == pytest.approx(4 * 17.51, rel=1e-6)
+    assert pytest.approx(17.51, rel=1e-6) == T1
+    assert pytest.approx(4 * 17.51, rel=1e-6) == T2
 
 
 def test_steady_mean_thrust_matches_table2_within_5_percent(P):

@@ -122,19 +122,36 @@ def _encounter(omega, k, u_op):
     return omega - k * u_op
 
 
+def _reference_heave_velocity(P: ModelParams):
+    """Heave-velocity amplitude (m/s) of the reference sea (``thrust_H_ref``,
+    ``thrust_lambda_ref``) at the operating speed in following seas."""
+    k_ref = 2 * math.pi / P.thrust_lambda_ref
+    return P.thrust_H_ref / 2 * _encounter(ca.sqrt(9.81 * k_ref), k_ref, P.thrust_u_op)
+
+
+def _speed_factor(P: ModelParams, V, u_r):
+    """1 + k (u_op' - u_r) / u_op' floored at 0, with u_op' = u_op V / V_ref."""
+    u_op = P.thrust_u_op * ca.fmax(V, 1e-6) / _reference_heave_velocity(P)
+    return ca.fmax(0, 1 + P.thrust_speed_k * (u_op - u_r) / u_op)
+
+
 def thrust_efficiency_nodes(P: ModelParams):
-    """Foil efficiency eta = T / V^2 (N s^2/m^2) at the Table 2 points: V = (H_ref / 2) w_e is
-    the heave-velocity amplitude at the encounter frequency w_e of the table's wave at the
-    operating speed in following seas; the thrust is interpolated in the umbilical length L
-    (any CasADi type).  Returns (w_e nodes increasing, eta nodes)."""
+    """Foil efficiency eta (N s^2/m^2) at the Table 2 points, such that :func:`foil_thrust`
+    returns the table's thrust at the operating speed: V = (H_ref / 2) w_e is the
+    heave-velocity amplitude at the encounter frequency w_e of the table's wave at the
+    operating speed in following seas, eta = T / (V^2 (V/V_ref)^(n-2) factor(V, u_op)); the
+    thrust is interpolated in the umbilical length L (any CasADi type).  Returns (w_e nodes
+    increasing, eta nodes)."""
     g = 9.81
-    lens = P.thrust_lengths
+    V_ref = _reference_heave_velocity(P)
     nodes = []
-    for j, lam in enumerate(lens):
+    for j, lam in enumerate(P.thrust_lengths):
         k = 2 * math.pi / lam
         w_e = _encounter(math.sqrt(g * k), k, P.thrust_u_op)
+        V = P.thrust_H_ref / 2 * w_e
         T_j = interp_clamped(P.thrust_umbilicals, P.thrust_table[j], P.L)
-        nodes.append((w_e, T_j / (P.thrust_H_ref / 2 * w_e) ** 2))
+        scale = V**2 * (V / V_ref) ** (P.thrust_height_exponent - 2) * _speed_factor(P, V, P.thrust_u_op)
+        nodes.append((w_e, T_j / scale))
     nodes.reverse()  # longer waves: lower encounter frequency
     return [n[0] for n in nodes], [n[1] for n in nodes]
 
@@ -152,10 +169,8 @@ def foil_thrust(P: ModelParams, V2, A2, u_r):
     of attack is set by the ratio of heave to forward speed).
     """
     ws, etas = thrust_efficiency_nodes(P)
-    k_ref = 2 * math.pi / P.thrust_lambda_ref
-    V_ref = P.thrust_H_ref / 2 * _encounter(ca.sqrt(9.81 * k_ref), k_ref, P.thrust_u_op)
+    V_ref = _reference_heave_velocity(P)
     V = ca.sqrt(V2 + 1e-12)
     w_e = ca.sqrt(V2 / (A2 + 1e-12))
-    u_op = P.thrust_u_op * ca.fmax(V, 1e-6) / V_ref
-    factor = ca.fmax(0, 1 + P.thrust_speed_k * (u_op - u_r) / u_op)
-    return interp_clamped(ws, etas, w_e) * V2 * (V / V_ref) ** (P.thrust_height_exponent - 2) * factor
+    scale = V2 * (V / V_ref) ** (P.thrust_height_exponent - 2)
+    return interp_clamped(ws, etas, w_e) * scale * _speed_factor(P, V, u_r)

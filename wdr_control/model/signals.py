@@ -17,7 +17,8 @@ IX = {n: i for i, n in enumerate(STATE_NAMES)}
 
 #: Environment vector (constant over a run), SI units and radians.  ``wave_*`` is the regular
 #: wave (for an irregular sea: the equivalent regular wave of ``sea.equivalent_regular``,
-#: which only the wave-averaged variant uses); ``stokes_*`` the surface Stokes drift (acts on the float); wind blows *toward* ``wind_dir_rad``.
+#: which only the wave-averaged variant uses); ``stokes_*`` the surface Stokes drift (acts on
+#: the float); the wind blows *toward* ``wind_dir_rad``.
 # fmt: off
 ENV_NAMES = ("wave_amp_m", "wave_number_radpm", "wave_freq_rads", "wave_dir_rad",
              "current_speed_mps", "current_dir_rad", "current_on_glider",

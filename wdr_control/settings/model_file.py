@@ -218,7 +218,8 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     # fmt: off
     return ModelParams(
         name=name, path=str(path), m_F=m_F, m_G=m_G, x_F=x_F, Iz_F=Iz_F, Iz_G=Iz_G, W=W, L=L, S=S, rho=rho,
-        added_horizontal=a_h, added_vertical=a_v, added_yaw=a_y, added_sway_float=a_s, float_hydro=fl, glider_hydro=gl, CL_slope=CL,
+        added_horizontal=a_h, added_vertical=a_v, added_yaw=a_y, added_sway_float=a_s, float_hydro=fl,
+        glider_hydro=gl, CL_slope=CL,
         CD0=CD0, CD2=CD2, rudder_arm=arm, rudder_max=math.radians(dmax), rudder_rate_max=math.radians(rmax),
         rudder_stall=math.radians(stall), thrust_lambda_ref=lam_ref, averaged_orbital_ratio=orb_ratio,
         thrust_H_ref=H_ref, thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
