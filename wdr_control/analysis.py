@@ -8,6 +8,7 @@ simulates: the study's ``pid`` and ``lqi`` entries (or the one named), else the 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,6 +64,9 @@ class Analysis:
                 for k in ("pid_float", "pid_glider")
             },
             "stable_kp_range": {k: {"kp_min": pair(lo), "kp_max": pair(hi)} for k, (lo, hi) in self.critical.items()},
+            "closed_loop_pole_count": {k: len(m.closed_loop_poles) for k, m in self.margins.items()},
+            "plant_states": int(self.lin.nstates),
+            "trim_rudder_deg": math.degrees(self.trim.delta),
             "notes": [
                 "linear analysis: rudder saturation and rate limit ignored",
                 "PID loops continuous-time with a 2nd-order Pade half-sample (T/2) delay for the sampling",

@@ -28,15 +28,23 @@ class Check:
     model: float | None
     tolerance: str
     ok: bool
+    #: "calibration" (a closure coefficient was tuned to it, docs/model.md) or "prediction"
+    role: str = "calibration"
 
     def row(self):
         m = "-" if self.model is None else f"{self.model:.3f}"
-        return (self.quantity, self.paper, m, self.tolerance, "ok" if self.ok else "FAIL")
+        return (self.quantity, self.paper, m, self.tolerance, "ok" if self.ok else "FAIL", self.role)
 
 
 def _band(name, paper, value, lo, hi, tol_text) -> Check:
+    role = "prediction" if name.startswith("pid.") else "calibration"
     return Check(
-        name, paper, None if value is None else float(value), tol_text, bool(value is not None and lo <= value <= hi)
+        name,
+        paper,
+        None if value is None else float(value),
+        tol_text,
+        bool(value is not None and lo <= value <= hi),
+        role,
     )
 
 
@@ -201,7 +209,8 @@ def run_validation(log=print) -> Validation:
         "pid": pid_m,
         "pid_checks": pid_x,
         "checks": [
-            dict(quantity=c.quantity, paper=c.paper, model=c.model, tolerance=c.tolerance, ok=c.ok) for c in checks
+            dict(quantity=c.quantity, paper=c.paper, model=c.model, tolerance=c.tolerance, ok=c.ok, role=c.role)
+            for c in checks
         ],
         "ok": bool(all(c.ok for c in checks)),
     }

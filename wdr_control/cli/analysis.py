@@ -103,6 +103,12 @@ def _run(args: argparse.Namespace, which: str, pid_name: str | None = None) -> i
             f"{k}: PM {_f(v['pm_deg'])} deg at {_f(v['wgc_rad_s'], 3)} rad/s, {gm}, "
             f"{'stable' if v['stable'] else 'UNSTABLE'}"
         )
+    pc = data["closed_loop_pole_count"]
+    print(
+        f"closed-loop poles: PID on the glider {pc['pid_glider']}, PID on the float {pc['pid_float']} "
+        f"(linearised plant: {data['plant_states']} states); trim rudder {t['rudder_deg']:.2f} deg "
+        "holds the course in the study's current"
+    )
     for k, v in data["stable_kp_range"].items():
         lo = "0" if v["kp_min"] is None else _f(v["kp_min"], 4)
         hi = "infinity" if v["kp_max"] is None else _f(v["kp_max"], 3)

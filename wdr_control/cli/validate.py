@@ -45,7 +45,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        rows = [("quantity", "paper", "model", "tolerance", "ok")] + [c.row() for c in val.checks]
+        rows = [("quantity", "paper", "model", "tolerance", "ok", "role")] + [c.row() for c in val.checks]
         print(format_rows(rows, sep=" | ", rule="-+-"))
         print(f"\n{'all quantities within tolerance' if val.ok else 'SOME QUANTITIES OUT OF TOLERANCE'}")
     return 0 if val.ok else 1
