@@ -185,7 +185,7 @@ def test_plant_scale_changes_the_plant_not_the_design(tmp_path):
     P, Pn = sm.plant_model, sn.plant_model
     assert P.float_hydro.surge_quadratic == pytest.approx(1.3 * Pn.float_hydro.surge_quadratic)
     assert P.CL_slope == pytest.approx(0.75 * Pn.CL_slope) and P.Iz_F == pytest.approx(1.5 * Pn.Iz_F)
-    assert P.added_yaw == 1.0 and Pn.added_yaw == 0.0
+    assert P.added_yaw == 1.0 and Pn.added_yaw != 1.0  # set, not scaled: the nominal file value is replaced
     assert sm.model == sn.model == Pn  # the controllers' design model is the nominal vehicle
     lm, ln = (make_controller(s.controllers[0], s) for s in (sm, sn))
     assert np.array_equal(lm.design.Kx, ln.design.Kx) and lm.design.Kz == ln.design.Kz
