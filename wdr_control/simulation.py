@@ -23,7 +23,7 @@ from .controllers.base import ControlContext, Controller
 from .controllers.registry import CONTROLLER_TYPES, load_class
 from .errors import ConfigError, SimulationError
 from .model import IX, OUT_IX, ModelParams, make_env
-from .model.sea import SEA_MAX
+from .model.sea import plant_size
 from .model.wdr import is_irregular, sea_input
 from .plant import Plant, measure
 from .settings.study import ControllerSpec, Study
@@ -92,11 +92,13 @@ def study_envs(study: Study, design: ModelParams | None = None) -> tuple[np.ndar
 
 def study_plant(study: Study) -> Plant:
     """The wave-resolved plant of a study: the regular-wave plant, or the irregular-sea plant
-    (:data:`~wdr_control.model.sea.SEA_MAX` components, zero-padded) with its sea input set."""
+    (compiled for :func:`~wdr_control.model.sea.plant_size` components, zero-padded) with its
+    sea input set."""
     if not is_irregular(study.waves):
         return Plant.get(study.plant_model, "resolved", study.dt_s)
-    plant = Plant.get(study.plant_model, "resolved", study.dt_s, SEA_MAX)
-    plant.set_sea(sea_input(study.waves, SEA_MAX))
+    n = plant_size(study.waves.components)
+    plant = Plant.get(study.plant_model, "resolved", study.dt_s, n)
+    plant.set_sea(sea_input(study.waves, n))
     return plant
 
 

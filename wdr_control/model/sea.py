@@ -20,9 +20,21 @@ GRAVITY = 9.81
 #: Rows of the sea input: amplitude (m), frequency (rad/s), wave number (rad/m), direction
 #: travelled toward (rad), phase (rad).
 SEA_FIELDS = ("amp_m", "freq_rads", "number_radpm", "dir_rad", "phase_rad")
-#: Components of the compiled irregular-sea plant (studies ask for at most this many; the
-#: rest of the vector is zero-padded).
+#: Rows of the plant's sea input: the direction enters as its cosine and sine (north, east
+#: components of the unit vector), so the compiled plant evaluates no trigonometry of it.
+SEA_INPUT_FIELDS = ("amp_m", "freq_rads", "number_radpm", "dir_cos", "dir_sin", "phase_rad")
+#: Most components of an irregular sea (a study asks for at most this many).
 SEA_MAX = 128
+#: Sizes of the compiled irregular-sea plant: a sea of n components runs on the smallest
+#: size >= n (zero-padded), so a handful of builds serve every component count.
+SEA_SIZES = (25, 50, 100, SEA_MAX)
+
+
+def plant_size(components: int) -> int:
+    """The compiled sea size that serves ``components`` components."""
+    return next(s for s in SEA_SIZES if s >= components)
+
+
 #: Frequency range of the synthesis as multiples of the peak frequency.
 BAND = (0.5, 3.0)
 

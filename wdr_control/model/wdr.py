@@ -59,10 +59,11 @@ def is_irregular(waves: Any) -> bool:
 
 def sea_input(waves: Any, n_max: int = sea.SEA_MAX) -> np.ndarray:
     """The plant's sea input: the components of an irregular sea, zero-padded to ``n_max``
-    (flattened row by row, :data:`~wdr_control.model.sea.SEA_FIELDS`)."""
-    out = np.zeros((len(sea.SEA_FIELDS), n_max))
-    comp = make_sea(waves)
-    out[:, : comp.shape[1]] = comp
+    (flattened row by row, :data:`~wdr_control.model.sea.SEA_INPUT_FIELDS`)."""
+    out = np.zeros((len(sea.SEA_INPUT_FIELDS), n_max))
+    a, w, k, b, ph = make_sea(waves)
+    n = len(a)
+    out[:, :n] = [a, w, k, np.cos(b), np.sin(b), ph]
     return out.ravel()
 
 
@@ -113,7 +114,7 @@ class WDRModel:
     xdot: ca.SX
     outputs: ca.SX
     mass_matrix_eff: ca.SX
-    #: the sea input (SEA_FIELDS x n_sea, flattened; empty for n_sea = 0)
+    #: the sea input (SEA_INPUT_FIELDS x n_sea, flattened; empty for n_sea = 0)
     sea: ca.SX = None  # type: ignore[assignment]
     n_sea: int = 0
 
@@ -145,14 +146,14 @@ class WDRModel:
 
 
 def _components(sea_vec, n: int):
-    """Rows (a, omega, k, beta, phase) of a flattened sea input of n components."""
-    return [sea_vec[i * n : (i + 1) * n] for i in range(len(sea.SEA_FIELDS))]
+    """Rows (a, omega, k, cos beta, sin beta, phase) of a flattened sea input of n components."""
+    return [sea_vec[i * n : (i + 1) * n] for i in range(len(sea.SEA_INPUT_FIELDS))]
 
 
-def _phase(k, om, beta, ph, p_n, p_e, v_n, v_e, t):
+def _phase(k, om, cb, sb, ph, p_n, p_e, v_n, v_e, t):
     """Phase chi = k (p . d) - omega t + phase of each component at point p moving at v
-    (NED, m, m/s), and its rate along the path (-encounter frequency)."""
-    cb, sb = ca.cos(beta), ca.sin(beta)
+    (NED, m, m/s), d = (cb, sb) the direction it travels toward, and its rate along the path
+    (-encounter frequency)."""
     chi = k * (p_n * cb + p_e * sb) - om * t + ph
     chi_dot = k * (v_n * cb + v_e * sb) - om
     return chi, chi_dot, cb, sb
@@ -188,7 +189,7 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     delta = ca.SX.sym("delta")
     t = ca.SX.sym("t")
     env = ca.SX.sym("env", len(ENV_NAMES))
-    sea_vec = ca.SX.sym("sea", len(sea.SEA_FIELDS) * n_sea)
+    sea_vec = ca.SX.sym("sea", len(sea.SEA_INPUT_FIELDS) * n_sea)
     acc = ca.SX.sym("a", 6)  # Eq. (1): a = [du, dv, dp, dq, drF, drG]
     xi, eta, phi, theta, psi_F, psi_G, u, v, p, q, r_F, r_G = (x[IX[n]] for n in STATE_NAMES)
     E = {n: env[ENV_IX[n]] for n in ENV_NAMES}
@@ -205,11 +206,11 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     pF_ned = ca.vertcat(xi, eta, 0) + RNO @ ca.vertcat(0, 0, -dF)  # Eq. (15)
     vF_ned_h = RNO @ ca.vertcat(u - q * dF, v + p * dF, 0)  # Eq. (6), w-part omitted
     if n_sea:
-        a_w, om_w, k_w, b_w, ph_w = _components(sea_vec, n_sea)
+        a_w, om_w, k_w, cb_w, sb_w, ph_w = _components(sea_vec, n_sea)
     else:
         a_w, om_w, k_w, b_w = (E[n] for n in ("wave_amp_m", "wave_freq_rads", "wave_number_radpm", "wave_dir_rad"))
-        ph_w = 0
-    chi, chi_dot, cb, sb = _phase(k_w, om_w, b_w, ph_w, pF_ned[0], pF_ned[1], vF_ned_h[0], vF_ned_h[1], t)
+        cb_w, sb_w, ph_w = ca.cos(b_w), ca.sin(b_w), 0
+    chi, chi_dot, cb, sb = _phase(k_w, om_w, cb_w, sb_w, ph_w, pF_ned[0], pF_ned[1], vF_ned_h[0], vF_ned_h[1], t)
     V2 = ca.sum1(ca.vec((a_w * chi_dot) ** 2))  # squared heave-velocity amplitude at encounter
     A2 = ca.sum1(ca.vec(a_w**2))
     orb_h = ca.vertcat(0, 0, 0)  # orbital velocity at the hinge (NED)

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..model import ENV_NAMES, ModelParams, build_model
 from ..model.params import RUNTIME_FIELDS, runtime_values, structure, with_runtime
-from ..model.sea import SEA_FIELDS
+from ..model.sea import SEA_INPUT_FIELDS
 from ..numerics.compile_cache import compile_function
 from ..numerics.memo import memo
 from ..numerics.rk4 import rk4
@@ -85,7 +85,7 @@ class _CompiledPlant:
             xa = ca.MX.sym("xa", NXA)
             cmd = ca.MX.sym("cmd")
             env = ca.MX.sym("env", len(ENV_NAMES))
-            sea = [ca.MX.sym("sea", len(SEA_FIELDS) * self.n_sea)] if self.n_sea else []
+            sea = [ca.MX.sym("sea", len(SEA_INPUT_FIELDS) * self.n_sea)] if self.n_sea else []
             th = ca.MX.sym("theta", len(RUNTIME_FIELDS))
             X = self._step.mapaccum("acc", n)(xa, cmd, env, *sea, th)
             y = self._out_sx(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env, *sea, th)
@@ -112,7 +112,7 @@ class Plant:
         self.P, self.variant, self.dt, self.n_sea = P, variant, dt, n_sea
         self._c = _compiled(structure(P), variant, round(dt, 12), n_sea)
         self.theta = runtime_values(P)
-        self.sea = np.zeros(len(SEA_FIELDS) * n_sea)
+        self.sea = np.zeros(len(SEA_INPUT_FIELDS) * n_sea)
         self._blocks: dict[int, _Bound] = {}
         self._maps: dict[int, _Buffered] = {}
 
