@@ -57,7 +57,9 @@ def test_ekf_recovers_current(pred, current):
     for meas, _ in run[1:]:
         est = ekf.step(meas, math.radians(5.0))
     assert est.current_ne == pytest.approx(current, abs=0.005)
-    assert abs(est.rudder_bias) < math.radians(0.3)
+    # no unmodelled yaw moment in this truth: the yaw biases stay below the yaw acceleration
+    # of a 0.3 deg rudder offset (0.21 rad/s^2 per 30 deg at cruise speed)
+    assert np.all(np.abs(est.yaw_bias) < 0.21 * 0.3 / 30.0)
     assert est.xr[2] == pytest.approx(run[-1][1][2], abs=math.radians(0.2))
 
 

@@ -64,24 +64,70 @@ def test_cli_bad_nmpc_setting_exit_2(tmp_path, capsys):
     assert "bad.toml" in err and "horizon_steps" in err
 
 
-def test_failed_solve_falls_back_to_shifted_plan(study):
-    ctl = _nmpc(study, estimator="oracle")
+def _meas_pair(study):
     env, _ = study_envs(study)
     x0 = initial_state(study)
     x0[6], x0[3] = 0.3, 0.066
-    meas = Measurement(0.0, 0, 0, 0, 0, 0.3, 0, 0, x0, env)
+    return Measurement(0.0, 0, 0, 0, 0, 0.3, 0, 0, x0, env), x0, env
+
+
+def test_failed_solve_restarts_cold_then_hands_over_to_the_safe_controller(study):
+    ctl = _nmpc(study, estimator="oracle", fallback_after=2, healthy_after=2)
+    meas, x0, env = _meas_pair(study)
     ctl.reset()
     ctl.step(meas, study.setpoint)
-    plan = ctl.ms.rudder_plan(ctl._w).copy()
+    good = ctl.qp_solver.qp_step
 
-    def broken(**kw):
+    def broken(*a, **kw):
         raise RuntimeError("simulated QP crash")
 
-    ctl.qp_solver.qp = broken
-    meas2 = Measurement(1.0, 0, 0, 0, 0, 0.3, 0, plan[0], x0, env)
-    cmd = ctl.step(meas2, study.setpoint)
-    assert cmd == pytest.approx(plan[1])  # the shifted previous plan
-    assert ctl.stats()["failures"] == 1
+    ctl.qp_solver.qp_step = broken
+    cmds = []
+    for k in range(1, 4):
+        cmds.append(ctl.step(Measurement(float(k), 0, 0, 0, 0, 0.3, 0, 0.0, x0, env), study.setpoint))
+    st = ctl.stats()
+    # the first failure discards the warm start and retries cold; later samples start cold
+    assert st["failures"] == 3 and st["cold_restarts"] == 1 and st["safe_controller_samples"] == 3
+    assert ctl._w is None  # the plan is discarded, never shifted on
+    assert all(np.isfinite(cmds)) and all(abs(c) <= study.model.rudder_max for c in cmds)
     msgs = ctl.messages()
-    assert len(msgs) == 1 and "fell back" in msgs[0] and "simulated QP crash" in msgs[0]
-    assert np.isfinite(ctl.step(meas2, study.setpoint))
+    assert any("simulated QP crash" in m and "safe controller" in m for m in msgs), msgs
+    ctl.qp_solver.qp_step = good
+    ctl.step(Measurement(4.0, 0, 0, 0, 0, 0.3, 0, 0.0, x0, env), study.setpoint)
+    assert ctl.log()["safe_controller"] == 1.0  # one valid solve: the safe controller stays (healthy_after = 2)
+    ctl.step(Measurement(5.0, 0, 0, 0, 0, 0.3, 0, 0.0, x0, env), study.setpoint)
+    assert ctl.log()["safe_controller"] == 0.0
+    assert ctl.stats()["failures"] == 3
+
+
+def test_invalid_qp_step_is_rejected_with_its_reason(study):
+    ctl = _nmpc(study, estimator="oracle")
+    meas, x0, env = _meas_pair(study)
+    ctl.reset()
+    ctl.step(meas, study.setpoint)
+    good = ctl.qp_solver.qp_step
+
+    def wild(w, d_meas):  # a "successful" step to a -175 deg rudder
+        dd, _ = good(w, d_meas)
+        return dd - np.radians(175.0) - w[ctl.ms.id] - dd, ""
+
+    ctl.qp_solver.qp_step = wild
+    cmd = ctl.step(Measurement(1.0, 0, 0, 0, 0, 0.3, 0, 0.0, x0, env), study.setpoint)
+    assert abs(cmd) <= study.model.rudder_max
+    assert ctl.stats()["failures"] == 1
+    assert "planned rudder outside" in " ".join(ctl.messages())
+
+
+def test_keyboard_interrupt_is_never_a_failure(study):
+    ctl = _nmpc(study, estimator="oracle")
+    meas, x0, env = _meas_pair(study)
+    ctl.reset()
+    ctl.step(meas, study.setpoint)
+
+    def interrupted(*a, **kw):
+        raise RuntimeError("Error in Function::call for 'q': KeyboardInterrupt")
+
+    ctl.qp_solver.qp_step = interrupted
+    with pytest.raises(KeyboardInterrupt):
+        ctl.step(Measurement(1.0, 0, 0, 0, 0, 0.3, 0, 0.0, x0, env), study.setpoint)
+    assert ctl.stats()["failures"] == 0 and ctl.stats()["cold_restarts"] == 0

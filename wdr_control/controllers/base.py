@@ -59,6 +59,9 @@ class Controller:
     target: str | None = "float"
     #: sample period (s); must be a multiple of the plant step
     period_s: float = 0.5
+    #: how far ahead (s) this controller uses the set-point schedule (0: it does not; a
+    #: controller that uses ``Setpoint.known`` sets it to the study's ``[setpoint] preview_s``)
+    preview_s: float = 0.0
 
     def __init__(self, name: str, settings: dict[str, Any], context: ControlContext):
         self.name = name

@@ -9,8 +9,15 @@ r_G; see :mod:`wdr_control.controllers.lqi_design`.  Rudder command clipped to t
 limit; the integral is frozen while the command saturates (anti-windup); the estimator is
 fed the rudder the actuator will deliver (angle and rate limits).  SI units, radians.
 
-Settings (``controllers/lqi.toml``): period_s, q_heading, q_difference, q_rate,
+The controlled heading is the study's set-point target (``[setpoint] target``, "float" or
+"glider"; the setting ``target`` overrides it): the error, its integral and the
+``q_heading`` weight are on that body's heading.
+
+Settings (``controllers/lqi.toml``): period_s, target, q_heading, q_difference, q_rate,
 q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg.
+
+The LQI is also the NMPC's safe controller (:meth:`LQI.follow` keeps it ready to take
+over without a bump while another controller's command is applied).
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ class LQI(Controller):
         super().__init__(name, settings, context)
         r = TableReader(settings, context.source)
         self.period_s = r.number("period_s", 0.5, positive=True, max=10.0, unit="s")
+        default_target = context.setpoint.target if context.setpoint else "float"
+        self.target = r.string("target", default_target, choices=("float", "glider"))
         w = LQIWeights(
             q_heading=r.number("q_heading", 1.0, nonnegative=True, unit="1/rad^2"),
             q_difference=r.number("q_difference", 0.0, nonnegative=True, unit="1/rad^2"),
@@ -46,7 +55,8 @@ class LQI(Controller):
         r.raw("description")
         r.finish()
         P = context.params
-        self.design = design_lqi(trim(P, context.env_nominal, 0.0), self.period_s, w)
+        controlled = "psi_F" if self.target == "float" else "psi_G"
+        self.design = design_lqi(trim(P, context.env_nominal, 0.0), self.period_s, w, controlled)
         self.limit = P.rudder_max
         self.rate_step = P.rudder_rate_max * self.period_s
         self.iF = self.design.states.index("psi_F")
@@ -56,6 +66,36 @@ class LQI(Controller):
     def reset(self) -> None:
         self.x_pred = None
         self.z = 0.0
+        self._x_hat = None
+        self._u_free = 0.0
+
+    def _heading(self, meas: Measurement) -> float:
+        return meas.psi_float if self.target == "float" else meas.psi_glider
+
+    def _unintegrated(self, x_hat: np.ndarray, ref: float) -> float:
+        """The state-feedback part of the command (rad): everything but the integral term."""
+        d = self.design
+        dx = x_hat.copy()
+        dx[self.iF] -= ref
+        dx[self.iG] -= ref
+        return float(-(d.Kx @ dx)[0]) + d.trim.delta
+
+    def feedback(self, x_named: dict[str, float], ref: float) -> float:
+        """The LQI's law on a state given by name (rad, m/s; the design's lateral states),
+        with the present integral: the NMPC's safe law for its cold-start roll-out."""
+        x = np.array([x_named[n] for n in self.design.states])
+        u = self._unintegrated(x, ref) - self.design.Kz * self.z
+        return max(-self.limit, min(self.limit, u))
+
+    def follow(self, meas: Measurement, applied: float) -> None:
+        """After :meth:`step`, when ``applied`` (rad) was sent instead of this controller's
+        command: predict with it and set the integral so that the law gives ``applied`` now
+        (bumpless take-over)."""
+        if self._x_hat is None:
+            return
+        if abs(self.design.Kz) > 1e-12:
+            self.z = (self._u_free - applied) / self.design.Kz
+        self._predict(self._x_hat, meas.rudder, applied)
 
     def margins(self):
         """Loop margins at the rudder of the design (:class:`~wdr_control.linear.LoopMargins`)."""
@@ -72,17 +112,22 @@ class LQI(Controller):
             self.x_pred = np.zeros(d.Ad.shape[0])
             self.x_pred[self.iF], self.x_pred[self.iG] = y[0], y[1]
         x_hat = self.x_pred + d.M @ (y - d.C @ self.x_pred)
-        ref = meas.psi_float + wrap_pi(setpoint.at(meas.t_s) - meas.psi_float)
-        dx = x_hat.copy()
-        dx[self.iF] -= ref
-        dx[self.iG] -= ref
-        u = float(-(d.Kx @ dx)[0] - d.Kz * self.z) + d.trim.delta
+        psi = self._heading(meas)
+        ref = psi + wrap_pi(setpoint.at(meas.t_s) - psi)
+        self._u_free = self._unintegrated(x_hat, ref)
+        u = self._u_free - d.Kz * self.z
         cmd = max(-self.limit, min(self.limit, u))
-        err = meas.psi_float - ref
+        err = psi - ref
         if cmd == u or (err > 0) == (u > 0):  # conditional integration
             self.z += self.period_s * err
-        # rudder the actuator delivers over the next period (average of its rate-limited ramp)
-        delta0 = meas.rudder
+        self._x_hat = x_hat
+        self._predict(x_hat, meas.rudder, cmd)
+        return cmd
+
+    def _predict(self, x_hat: np.ndarray, delta0: float, cmd: float) -> None:
+        """Filter prediction with the rudder the actuator delivers over the next period
+        (the average of its rate-limited ramp from ``delta0`` toward ``cmd``)."""
+        d = self.design
         move = cmd - delta0
         if abs(move) <= self.rate_step:
             t_star = abs(move) / max(self.rate_step / self.period_s, 1e-12)
@@ -90,7 +135,6 @@ class LQI(Controller):
         else:
             applied = delta0 + math.copysign(self.rate_step / 2, move)
         self.x_pred = d.Ad @ x_hat + d.Bd[:, 0] * (applied - d.trim.delta)
-        return cmd
 
     def log(self) -> dict[str, float]:
         return {"lqi_integral": self.z}

@@ -2,8 +2,9 @@
 
 Plant: :func:`~wdr_control.linear.lateral_model` at the nominal trim, sampled
 with a zero-order hold at the controller period T (exact, matrix exponential).  Augmented
-with the integral of the float heading error z_{k+1} = z_k + T (psi_F,k - psi_set).
-Gains: ``dlqr`` on the augmented system, weights Q = diag over (psi_F error,
+with the integral of the controlled heading error z_{k+1} = z_k + T (psi_c,k - psi_set)
+(``psi_c`` = psi_F or psi_G).
+Gains: ``dlqr`` on the augmented system, weights Q = diag over (psi_c error,
 psi_G - psi_F, r_F, r_G, z) and R on the rudder.  State estimate: steady-state Kalman
 filter (current-estimator form) from the four yaw measurements psi_F, psi_G, r_F, r_G.
 All in SI/rad.
@@ -47,6 +48,7 @@ class LQIDesign:
     M: np.ndarray  # Kalman filter gain (current estimator)
     states: tuple[str, ...]
     trim: Trim
+    controlled: str = "psi_F"  # the integrated heading (psi_F or psi_G)
 
     def compensator(self) -> control.StateSpace:
         """Discrete compensator y -> u (reference 0), state [x_hat_pred; z]."""
@@ -54,7 +56,7 @@ class LQIDesign:
         I_MC = np.eye(n) - self.M @ self.C
         AK = self.Ad - self.Bd @ self.Kx
         cF = np.zeros((1, self.C.shape[0]))
-        cF[0, 0] = 1.0
+        cF[0, 0 if self.controlled == "psi_F" else 1] = 1.0  # y = (psi_F, psi_G, r_F, r_G)
         Ac = np.block([[AK @ I_MC, -self.Bd * self.Kz], [np.zeros((1, n)), np.ones((1, 1))]])
         Bc = np.vstack([AK @ self.M, self.period_s * cF])
         Cc = np.hstack([-self.Kx @ I_MC, [[-self.Kz]]])
@@ -72,7 +74,7 @@ class LQIDesign:
         return control.ss(L.A, L.B, -L.C, -L.D, self.period_s, name="L_lqi")
 
 
-def design_lqi(trim: Trim, period_s: float, w: LQIWeights) -> LQIDesign:
+def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "psi_F") -> LQIDesign:
     """Discrete LQI with a steady-state Kalman filter at a trim point.
 
     Parameters
@@ -83,6 +85,8 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights) -> LQIDesign:
         Sample period (s).
     w : LQIWeights
         Weights and noise levels.
+    controlled : str
+        The controlled heading, "psi_F" or "psi_G" (error weight and integral).
 
     Returns
     -------
@@ -96,10 +100,11 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights) -> LQIDesign:
     Ad, Bd = E[:n, :n], E[:n, n:]
     iF, iG = LATERAL_STATES.index("psi_F"), LATERAL_STATES.index("psi_G")
     irF, irG = LATERAL_STATES.index("r_F"), LATERAL_STATES.index("r_G")
-    Aa = np.block([[Ad, np.zeros((n, 1))], [period_s * np.eye(1, n, iF), np.ones((1, 1))]])
+    ic = LATERAL_STATES.index(controlled)
+    Aa = np.block([[Ad, np.zeros((n, 1))], [period_s * np.eye(1, n, ic), np.ones((1, 1))]])
     Ba = np.vstack([Bd, [[0.0]]])
     Q = np.zeros((n + 1, n + 1))
-    Q[iF, iF] += w.q_heading
+    Q[ic, ic] += w.q_heading
     dvec = np.zeros(n + 1)
     dvec[iG], dvec[iF] = 1.0, -1.0
     Q += w.q_difference * np.outer(dvec, dvec)
@@ -112,4 +117,4 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights) -> LQIDesign:
     Rn = np.diag([w.meas_heading_std_rad**2] * 2 + [w.meas_rate_std_rads**2] * 2)
     Pn = sla.solve_discrete_are(Ad.T, C.T, Qn, Rn)
     M = Pn @ C.T @ np.linalg.inv(C @ Pn @ C.T + Rn)
-    return LQIDesign(period_s, Ad, Bd, C, K[:, :n], float(K[0, n]), M, LATERAL_STATES, trim)
+    return LQIDesign(period_s, Ad, Bd, C, K[:, :n], float(K[0, n]), M, LATERAL_STATES, trim, controlled)

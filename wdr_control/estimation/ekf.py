@@ -1,12 +1,21 @@
-"""Extended Kalman filter for the WDR heading states, the current and a rudder offset.
+"""Extended Kalman filter for the WDR heading states, the current and yaw biases.
 
 Augmented state (SI, rad)::
 
-    z = [xr (10, REDUCED_NAMES), c_north (m/s), c_east (m/s), b_rudder (rad)]
+    z = [xr (10, REDUCED_NAMES), c_north (m/s), c_east (m/s), b_F (rad/s^2), b_G (rad/s^2)]
+
+``b_F``, ``b_G`` are yaw-acceleration biases of the float and the glider (any unmodelled yaw
+moment on either body: current on the glider, wrong drag, lift or inertia, a rudder offset;
+see :class:`~wdr_control.estimation.PredictionModel`).  With the current they are four
+integrating disturbances for the four measured channels that can hold a steady offset (two
+compasses, two GPS velocity components), so the filter's steady state has zero innovation
+and the controller that uses it is offset-free (the argument is in ``docs/nmpc.md``).  The
+disturbance states are bounded (projected onto ``|c| <= max_current_mps``,
+``|b_F| <= max_yaw_bias_float``, ``|b_G| <= max_yaw_bias_glider``).
 
 Prediction over one control period ``Ts`` uses the wave-averaged model with the plant's
 actuator (the rudder moves from its measured angle toward the command at the maximum
-rate); the current and the rudder offset are random walks.  Measurement update with
+rate); the current and the yaw biases are random walks.  Measurement update with
 ``y = [psi_F, psi_G, r_F, r_G, float_vn, float_ve]`` (compasses, gyros, float GPS
 velocity).  Discrete covariance propagation ``P+ = F P F' + Q Ts`` with ``F`` the exact
 Jacobian of the discretised model (CasADi, compiled to C).  The environment (waves, mean
@@ -31,18 +40,20 @@ from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
 from .prediction import RIX, PredictionModel, reduce_state
 
-NZ = 13
+NZ = 14
 IC = slice(10, 12)  # current (north, east) in z
-IB = 12  # rudder offset in z
+IB = slice(12, 14)  # yaw-acceleration biases (float, glider) in z
 
 
 @dataclass
 class Estimate:
-    """What a model-based controller needs: reduced state, current (north, east) m/s, rudder offset rad."""
+    """What a model-based controller needs: reduced state, current (north, east) m/s,
+    yaw-acceleration biases (float, glider) rad/s^2, rudder offset rad (0: not estimated)."""
 
     xr: np.ndarray
     current_ne: np.ndarray
-    rudder_bias: float
+    yaw_bias: np.ndarray
+    rudder_bias: float = 0.0
 
 
 @dataclass
@@ -60,7 +71,7 @@ class EKFSettings:
     q_velocity: float = 5e-3  # m/s/sqrt(s), u and v
     q_rate: float = 2e-3  # rad/s/sqrt(s), p, q, r_F, r_G
     q_current: float = 2e-3  # m/s/sqrt(s)
-    q_rudder_bias: float = 1e-3  # rad/sqrt(s)
+    q_yaw_bias: float = 2e-4  # rad/s^2/sqrt(s)
     heading_std_floor: float = math.radians(0.2)  # rad
     yaw_rate_std_floor: float = math.radians(0.1)  # rad/s
     gps_std_floor: float = 0.03  # m/s
@@ -68,12 +79,14 @@ class EKFSettings:
     yaw_rate_std: float = math.radians(0.2)  # rad/s, assumed gyro noise
     gps_velocity_std: float = 0.02  # m/s, assumed GPS velocity noise
     initial_current_std: float = 0.2  # m/s
-    initial_rudder_bias_std: float = math.radians(3.0)
-    estimate_rudder_bias: bool = True
+    initial_yaw_bias_std: float = 5e-3  # rad/s^2
+    max_current_mps: float = 2.0  # m/s, strongest ocean surface currents
+    max_yaw_bias_float: float = 0.1  # rad/s^2, see docs/nmpc.md
+    max_yaw_bias_glider: float = 0.1  # rad/s^2, see docs/nmpc.md
 
 
 class CurrentEKF:
-    """EKF on the prediction model augmented with the current and a rudder offset.
+    """EKF on the prediction model augmented with the current and the yaw biases.
 
     Call :meth:`reset` with the first measurement, then every control period
     :meth:`step(meas, cmd_prev)` (``cmd_prev``: rudder command sent at the previous sample, rad).
@@ -95,7 +108,7 @@ class CurrentEKF:
         # (small generated code), its Jacobian by AD through those calls
         h = self.Ts / substeps
         zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
-        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], zs[IB], h, 1, es)
+        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], 0.0, h, 1, es, zs[IB])
         sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
         z = ca.MX.sym("z", NZ)
         d = ca.MX.sym("delta")
@@ -107,7 +120,7 @@ class CurrentEKF:
         F = ca.jacobian(zk, z)
         fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
         zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
-        y = pred.h(zh[:10], dh + zh[IB], zh[IC], eh)
+        y = pred.h(zh[:10], dh, zh[IC], eh)
         H = ca.jacobian(y, zh)
         hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
@@ -140,7 +153,8 @@ class CurrentEKF:
                 s.q_rate,
                 s.q_current,
                 s.q_current,
-                s.q_rudder_bias if s.estimate_rudder_bias else 0.0,
+                s.q_yaw_bias,
+                s.q_yaw_bias,
             ]
         )
         return q
@@ -166,7 +180,8 @@ class CurrentEKF:
                 0.01,
                 self.s.initial_current_std,
                 self.s.initial_current_std,
-                self.s.initial_rudder_bias_std if self.s.estimate_rudder_bias else 0.0,
+                self.s.initial_yaw_bias_std,
+                self.s.initial_yaw_bias_std,
             ]
         )
         self.P = np.diag(p0**2)
@@ -183,18 +198,38 @@ class CurrentEKF:
         I_KH = np.eye(NZ) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ self.R @ K.T  # Joseph form
         self.P = 0.5 * (self.P + self.P.T)
+        self._bound()
+
+    def _bound(self) -> None:
+        """Project the disturbance states onto their physical ranges (and a non-finite
+        estimate back to the last finite one)."""
+        s = self.s
+        c = self.z[IC]
+        speed = math.hypot(c[0], c[1])
+        if speed > s.max_current_mps:
+            self.z[IC] = c * (s.max_current_mps / speed)
+        lim = (s.max_yaw_bias_float, s.max_yaw_bias_glider)
+        self.z[IB] = np.clip(self.z[IB], [-lim[0], -lim[1]], lim)
 
     def step(self, meas, cmd_prev: float) -> Estimate:
-        """Predict from the previous sample with the command sent then, update with ``meas``."""
+        """Predict from the previous sample with the command sent then, update with ``meas``.
+        A non-finite prediction or update restarts the filter from ``meas`` (keeping the
+        disturbance estimates)."""
+        z_old, P_old = self.z.copy(), self.P.copy()
         zn, F = self._predict(self.z, self._delta_prev, cmd_prev, self.env)
         F = np.array(F)
         self.z, self.P = np.array(zn).ravel(), F @ self.P @ F.T + self._Qd
-        self._update(meas)
+        if np.isfinite(self.z).all() and np.isfinite(self.P).all():
+            self._update(meas)
+        if not (np.isfinite(self.z).all() and np.isfinite(self.P).all()):
+            self.reset(meas)
+            self.z[10:] = z_old[10:] if np.isfinite(z_old[10:]).all() else 0.0
+            self.P[10:, 10:] = P_old[10:, 10:] if np.isfinite(P_old).all() else self.P[10:, 10:]
         self._delta_prev = meas.rudder
         return self.estimate()
 
     def estimate(self) -> Estimate:
-        return Estimate(self.z[:10].copy(), self.z[IC].copy(), float(self.z[IB]))
+        return Estimate(self.z[:10].copy(), self.z[IC].copy(), self.z[IB].copy())
 
 
 class OracleEstimator:
@@ -211,7 +246,7 @@ class OracleEstimator:
         env = np.asarray(meas.env, dtype=float)
         speed, direction = env[ENV_IX["current_speed_mps"]], env[ENV_IX["current_dir_rad"]]
         c = speed * np.array([math.cos(direction), math.sin(direction)])
-        return Estimate(reduce_state(meas.x_true), c, 0.0)
+        return Estimate(reduce_state(meas.x_true), c, np.zeros(2))
 
     def step(self, meas, cmd_prev: float) -> Estimate:
         self._est = self._from(meas)

@@ -6,8 +6,17 @@ dynamics, so it is dropped: reduced state (SI, rad)::
 
     xr = [phi, theta, psi_F, psi_G, u, v, p, q, r_F, r_G]        (see REDUCED_NAMES)
 
-The rudder seen by the model is ``delta + b`` with ``b`` an input (offset) disturbance (rad).
-The current (m/s, flowing toward) enters as ``c = [c_north, c_east]``; the model's
+Disturbance inputs of the estimator and the NMPC (not physics: constant unknowns that make
+the averaged model agree with the vehicle in steady state, docs/nmpc.md):
+
+* the current (m/s, flowing toward) ``c = [c_north, c_east]``;
+* yaw-acceleration biases ``b = [b_F, b_G]`` (rad/s^2) added to ``r_F_dot`` and ``r_G_dot``:
+  any unmodelled yaw moment on the float and on the glider (current on the glider, wrong
+  drag, rudder lift or inertia, a rudder offset, wave-induced yaw) divided by the yaw
+  inertia the model has;
+* optionally a rudder offset (rad): the model sees ``delta + offset``.
+
+The current's model
 environment vector is rebuilt from it (speed = |c|, direction = atan2(c_east, c_north)).
 The rest of the environment (waves, mean thrust: ``env``, ENV_NAMES) is a runtime input of
 every function too, so compiled predictions serve every sea state (its current entries are
@@ -46,20 +55,22 @@ class PredictionModel:
     params : ModelParams
     env_nominal : array (8,)
         Environment without current (waves, mean thrust), as in ``ControlContext.env_nominal``.
-    current_on_glider : bool
-        Whether the current also acts on the glider (the paper case: float only).
+    current_on_glider : float
+        Share of the current the glider feels (0: float only, the paper's surface current;
+        1: the whole water column moves; in between: a sheared current).
     """
 
-    def __init__(self, params, env_nominal, current_on_glider: bool = False):
+    def __init__(self, params, env_nominal, current_on_glider: float = 0.0):
         self.params = params
         self.model = build_model(params, "averaged")
         self.env_nominal = np.asarray(env_nominal, dtype=float).copy()
-        self.current_on_glider = bool(current_on_glider)
+        self.current_on_glider = float(current_on_glider)
         self.nx = len(REDUCED_NAMES)
         xr = ca.SX.sym("xr", self.nx)
         d = ca.SX.sym("delta")
         c = ca.SX.sym("c", 2)
         e = ca.SX.sym("env", len(ENV_NAMES))
+        b = ca.SX.sym("b", 2)
         cs = _min_current(c)
         x_full = ca.SX.zeros(12)
         for i, j in enumerate(_FULL_FROM_REDUCED):
@@ -67,31 +78,46 @@ class PredictionModel:
         runtime = {
             "current_speed_mps": ca.sqrt(cs[0] ** 2 + cs[1] ** 2),
             "current_dir_rad": ca.atan2(cs[1], cs[0]),
-            "current_on_glider": 1.0 if self.current_on_glider else 0.0,
+            "current_on_glider": self.current_on_glider,
         }
         env = ca.vertcat(*[runtime.get(n, e[ENV_IX[n]]) for n in ENV_NAMES])
         M = self.model
         xdot_full = M.f(x_full, d, 0.0, env)
         xdot = ca.vertcat(*[xdot_full[j] for j in _FULL_FROM_REDUCED])
+        xdot[RIX["r_F"]] += b[0]
+        xdot[RIX["r_G"]] += b[1]
         y_full = M.output_fn(x_full, d, 0.0, env)
         y = ca.vertcat(*[y_full[j] for j in _Y_IDX])
-        #: xr_dot = f(xr, delta, c, env)
-        self.f = ca.Function("pred_f", [xr, d, c, e], [xdot], ["xr", "delta", "c", "env"], ["xr_dot"])
+        #: xr_dot = f(xr, delta, c, b, env), ``b`` the yaw-acceleration biases (rad/s^2)
+        self.f = ca.Function("pred_f", [xr, d, c, b, e], [xdot], ["xr", "delta", "c", "b", "env"], ["xr_dot"])
+        #: (xr_dot, d xr_dot / d xr, d xr_dot / d delta): the right-hand side and its Jacobian
+        self.f_jac = ca.Function(
+            "pred_f_jac",
+            [xr, d, c, b, e],
+            [xdot, ca.jacobian(xdot, xr), ca.jacobian(xdot, d)],
+            ["xr", "delta", "c", "b", "env"],
+            ["xr_dot", "A", "B"],
+        )
         #: y = h(xr, delta, c, env), measured outputs MEAS_NAMES
         self.h = ca.Function("pred_h", [xr, d, c, e], [y], ["xr", "delta", "c", "env"], ["y"])
 
     def _env(self, env):
         return self.env_nominal if env is None else env
 
-    def step_ramp(self, xr, d0, d1, c, dt: float, substeps: int, env=None):
+    @staticmethod
+    def _b(yaw_bias):
+        return ca.DM.zeros(2) if yaw_bias is None else yaw_bias
+
+    def step_ramp(self, xr, d0, d1, c, dt: float, substeps: int, env=None, yaw_bias=None):
         """RK4 over ``dt`` s in ``substeps`` steps with the rudder ramping linearly from
         ``d0`` to ``d1`` (rad) -- the rate-limited actuator within one control period;
-        ``env`` (ENV_NAMES, symbolic or numeric) defaults to ``env_nominal``."""
+        ``env`` (ENV_NAMES, symbolic or numeric) defaults to ``env_nominal``, ``yaw_bias``
+        (rad/s^2, float and glider) to zero."""
         h = dt / substeps
-        env = self._env(env)
+        env, b = self._env(env), self._b(yaw_bias)
 
         def f(x_, d_):
-            return self.f(x_, d_, c, env)
+            return self.f(x_, d_, c, b, env)
 
         def ramp(a):
             return d0 + (d1 - d0) * a
@@ -101,15 +127,16 @@ class PredictionModel:
             x = rk4(f, x, h, ramp(i / substeps), ramp((i + 0.5) / substeps), ramp((i + 1) / substeps))
         return x
 
-    def step_actuator(self, xr, delta, cmd, c, bias, dt: float, substeps: int, env=None):
+    def step_actuator(self, xr, delta, cmd, c, bias, dt: float, substeps: int, env=None, yaw_bias=None):
         """RK4 over ``dt`` s with the plant's actuator: rudder ``delta`` (rad) moves toward the
-        clipped command ``cmd`` at the model's maximum rate; the model sees ``rudder + bias``.
+        clipped command ``cmd`` at the model's maximum rate; the model sees ``rudder + bias``
+        and the yaw-acceleration biases ``yaw_bias`` (rad/s^2, default zero).
         Returns (xr_next, delta_next)."""
         h = dt / substeps
-        env = self._env(env)
+        env, b = self._env(env), self._b(yaw_bias)
 
         def f(x_, d_):
-            return self.f(x_, d_, c, env)
+            return self.f(x_, d_, c, b, env)
 
         x, dl = xr, delta
         for _ in range(substeps):

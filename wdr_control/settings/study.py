@@ -42,10 +42,16 @@ def run_memory_bytes(duration_s: float, dt_s: float, record_dt_s: float) -> floa
 
 @dataclass(frozen=True)
 class Setpoint:
-    """Piecewise-constant heading schedule: ``schedule[i] = (t_s, heading_rad)``."""
+    """Piecewise-constant heading schedule: ``schedule[i] = (t_s, heading_rad)``.
+
+    ``preview_s`` (s, ``[setpoint] preview_s``, default 0 = none) is how far ahead a
+    controller may know the schedule (:meth:`known`); it is the same for every controller
+    of the study, and the per-step criteria windows start ``preview_s`` before each change
+    (:func:`wdr_control.metrics.step_windows`)."""
 
     target: str  #: "float" or "glider"
     schedule: tuple[tuple[float, float], ...]
+    preview_s: float = 0.0
 
     def at(self, t_s: float) -> float:
         """Heading set point (rad) in force at time ``t_s`` (s)."""
@@ -58,8 +64,14 @@ class Setpoint:
         return value
 
     def preview(self, times_s: Sequence[float]) -> np.ndarray:
-        """Set points (rad) over future times (s), for predictive controllers."""
+        """Set points (rad) in force at the times ``times_s`` (s): the schedule itself."""
         return np.array([self.at(t) for t in times_s])
+
+    def known(self, t_now_s: float, times_s: Sequence[float]) -> np.ndarray:
+        """Set points (rad) at future times (s) as a controller knows them at ``t_now_s``:
+        the schedule up to ``t_now_s + preview_s``, held after that."""
+        horizon = t_now_s + self.preview_s
+        return np.array([self.at(min(t, horizon)) for t in times_s])
 
     def change_times(self) -> list[float]:
         """Times (s) at which the set point changes (the first is the start)."""
@@ -250,8 +262,9 @@ def _setpoint(r: TableReader | None) -> Setpoint | None:
             sched = [(0.0, sched[0][1])] + sched
     else:
         sched = [(0.0, r.number("heading_deg", required=True, unit="deg"))]
+    preview = r.number("preview_s", 0.0, nonnegative=True, max=MAX_DURATION_S, unit="s")
     r.finish()
-    return Setpoint(target=target, schedule=tuple((t, math.radians(h)) for t, h in sched))
+    return Setpoint(target=target, schedule=tuple((t, math.radians(h)) for t, h in sched), preview_s=preview)
 
 
 def load_study(path: str | Path) -> Study:

@@ -1,20 +1,38 @@
-"""The NMPC controller: estimation, warm start, solve, fallback (see ``docs/nmpc.md``).
+"""The NMPC controller: estimation, safe solve loop, safe controller (see ``docs/nmpc.md``).
 
 * Prediction model: ``build_model(P, "averaged")`` -- the same CasADi equations as the
   plant -- reduced to the 10 heading states (:class:`~wdr_control.estimation.PredictionModel`),
-  with the current (north, east, m/s) and a rudder offset (rad) from the estimator as
-  parameters.
-* Problem (:mod:`.problem`), multiple shooting (:mod:`.transcription`), solver (:mod:`.solver`).
-* The set point ``sp[k]`` is the schedule at ``t + k Ts`` (known ahead), unwrapped to lie
-  within pi of the current heading estimate (a wrapped error).
-* Warm start from the shifted previous solution; the first sample starts cold from a
-  roll-out with the measured rudder held.
-* A failed, non-finite or slow (> ``max_solve_ms``) solve falls back to the shifted previous
-  plan; failures are counted and reported in words.
+  with the current (north, east, m/s) and the yaw-acceleration biases of float and glider
+  (rad/s^2) from the estimator as parameters (an observable disturbance model: offset-free).
+* Problem (:mod:`.problem`), multiple shooting (:mod:`.transcription`), solver
+  (:mod:`.condensed` by default).
+* The set point ``sp[k]`` is the schedule at ``t + k Ts`` as far as the study's
+  ``[setpoint] preview_s`` lets a controller know it (held after that; 0 = no preview),
+  unwrapped to lie within pi of the current heading estimate (a wrapped error).
+* Safe solve loop, every sample:
+
+  1. warm start from the shifted previous plan (cold start, see 3., when there is none);
+  2. the solution is checked (:meth:`NMPC.plan_problem`): finite, planned rudder within
+     the angle and move limits (tolerance ``limit_tolerance_rad``), predicted states
+     within a physical envelope; a solver failure, a failed check or an exception
+     discards the plan;
+  3. a discarded warm start is retried at once from a cold start: a roll-out of the safe
+     controller's feedback law with ``initial_iterations`` SQP steps;
+  4. a sample without a valid plan is a *failure* (counted, reason in words) and the safe
+     controller's command is sent; after ``fallback_after`` failures in a row the safe
+     controller keeps control until ``healthy_after`` solves in a row are valid again;
+     a valid solve slower than ``max_solve_ms`` is a failure too (its plan is kept as
+     the next warm start).
+
+  The safe controller is the LQI (:class:`~wdr_control.controllers.lqi.LQI`) at the
+  NMPC's period on the same design model, run every sample and kept bumpless
+  (:meth:`~wdr_control.controllers.lqi.LQI.follow`).  ``KeyboardInterrupt`` (also as
+  CasADi's wrapped RuntimeError) always ends the run and is never counted.
 """
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 
@@ -24,25 +42,39 @@ from ...estimation import RIX, EKFSettings, PredictionModel, make_estimator
 from ...numerics import compile_cache
 from ...settings.toml_reader import TableReader
 from ..base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
+from ..lqi import LQI
+from .condensed import CondensedRTI
 from .problem import CostWeights, RudderLimits
 from .solver import IpoptSolver, RTISolver
 from .transcription import MultipleShooting
 
-SOLVERS = ("rti", "ipopt")
+SOLVERS = ("rti", "rti-qrqp", "ipopt")
+QP_SOLVERS = ("daqp", "qpoases")
 ESTIMATORS = ("ekf", "oracle")
 _IGNORED_KEYS = ("type", "name", "file", "class", "label", "description")
+#: physical envelope of a predicted state (reduced names; SI, rad): a plan outside it is invalid
+STATE_ENVELOPE = {"phi": 1.4, "theta": 1.4, "u": 3.0, "v": 3.0, "p": 3.0, "q": 3.0, "r_F": 1.0, "r_G": 1.0}
+
+
+def _is_interrupt(exc: BaseException) -> bool:
+    """Ctrl-C, possibly wrapped by CasADi in a RuntimeError."""
+    text = str(exc)
+    return isinstance(exc, KeyboardInterrupt) or "KeyboardInterrupt" in text or "interrupted" in text.lower()
 
 
 class NMPC(Controller):
-    """Nonlinear MPC of the float heading (settings: ``controllers/nmpc.toml``).
+    """Nonlinear MPC of the float or glider heading (settings: ``controllers/nmpc.toml``).
 
     Settings (all optional; SI units, rad):
-      period_s (1.0 s), horizon_steps (40), substeps (2), solver ("rti" | "ipopt"),
+      period_s (1.0 s), horizon_steps (40), substeps (2), solver ("rti" condensed + dense QP
+      | "rti-qrqp" sparse QP by qrqp | "ipopt"), qp_solver ("daqp" | "qpoases"),
       sqp_iterations (1), initial_iterations (10), weight_heading (1/rad^2),
       weight_rudder_rate (1/rad^2), weight_rudder (1/rad^2), weight_yaw_rate (s^2/rad^2),
       weight_terminal_heading, weight_terminal_yaw_rate, levenberg (QP regularisation),
-      max_solve_ms (ms), estimator ("ekf" | "oracle"), current_acts_on ("float" | "both"),
-      compile (true), and the EKF noise settings in an ``[ekf]`` table (see EKFSettings).
+      max_solve_ms (ms), fallback_after (failures in a row), healthy_after (valid solves in a
+      row), limit_tolerance_rad, estimator ("ekf" | "oracle"), current_acts_on ("float" |
+      "both": the prediction model's assumption; the yaw biases absorb the rest),
+      compile (true), and the EKF settings in an ``[ekf]`` table (see EKFSettings).
     """
 
     target = "float"
@@ -54,6 +86,7 @@ class NMPC(Controller):
         self.N = r.integer("horizon_steps", 40, min=1, max=500)
         self.substeps = r.integer("substeps", 2, min=1, max=50)
         self.solver = r.string("solver", "rti", choices=SOLVERS)
+        self.qp_solver_name = r.string("qp_solver", "daqp", choices=QP_SOLVERS)
         self.sqp_iterations = r.integer("sqp_iterations", 1, min=1, max=100)
         self.initial_iterations = r.integer("initial_iterations", 10, min=1, max=200)
         self.w_h = r.number("weight_heading", 1.0, positive=True, unit="1/rad^2")
@@ -64,8 +97,11 @@ class NMPC(Controller):
         self.w_rT = r.number("weight_terminal_yaw_rate", 100.0, nonnegative=True, unit="s^2/rad^2")
         self.levenberg = r.number("levenberg", 1e-6, nonnegative=True)
         self.max_solve_ms = r.number("max_solve_ms", 500.0, positive=True, unit="ms")
+        self.fallback_after = r.integer("fallback_after", 3, min=1, max=1000)
+        self.healthy_after = r.integer("healthy_after", 5, min=1, max=1000)
+        self.limit_tol = r.number("limit_tolerance_rad", 1e-3, nonnegative=True, max=0.1, unit="rad")
         self.estimator_kind = r.string("estimator", "ekf", choices=ESTIMATORS)
-        acts_on = r.string("current_acts_on", "float", choices=("float", "both"))
+        self.current_on_glider = r.number("current_on_glider", 0.0, min=0.0, max=1.0)
         self.use_compile = r.boolean("compile", True)
         ekf = EKFSettings()
         er = r.table("ekf")
@@ -83,13 +119,15 @@ class NMPC(Controller):
             )
         sp = context.setpoint
         self.target = sp.target if sp is not None and sp.target in ("float", "glider") else "float"
+        #: how far ahead this controller knows the schedule (s): the study's preview
+        self.preview_s = float(sp.preview_s) if sp is not None else 0.0
         self._ipsi = RIX["psi_F"] if self.target == "float" else RIX["psi_G"]
         self._ir = RIX["r_F"] if self.target == "float" else RIX["r_G"]
         P = context.params
         self.P = P
         t0 = time.perf_counter()
         before = dict(compile_cache.LAST_BUILD_S)
-        self.pred = PredictionModel(P, context.env_nominal, current_on_glider=(acts_on == "both"))
+        self.pred = PredictionModel(P, context.env_nominal, current_on_glider=self.current_on_glider)
         self.estimator = make_estimator(self.estimator_kind, self.pred, self.period_s, ekf, compile=self.use_compile)
         weights = CostWeights(self.w_h, self.w_dd, self.w_d, self.w_r, self.w_hT, self.w_rT)
         limits = RudderLimits(P.rudder_max, P.rudder_rate_max * self.period_s)
@@ -98,9 +136,14 @@ class NMPC(Controller):
             self.pred, self.N, self.period_s, self.substeps, self._ipsi, self._ir, weights, limits
         )
         #: the solver of the transcribed problem
-        self.qp_solver = (
-            RTISolver(self.ms, self.levenberg, self.use_compile) if self.solver == "rti" else IpoptSolver(self.ms)
-        )
+        if self.solver == "rti":
+            self.qp_solver = CondensedRTI(self.ms, self.levenberg, self.use_compile, self.qp_solver_name)
+        elif self.solver == "rti-qrqp":
+            self.qp_solver = RTISolver(self.ms, self.levenberg, self.use_compile)
+        else:
+            self.qp_solver = IpoptSolver(self.ms)
+        #: the safe controller (LQI at this period on the same design model)
+        self.backup = LQI(f"{name}-safe", {"period_s": self.period_s, "target": self.target}, context)
         #: seconds spent setting up (includes C compilation on a cold cache)
         self.setup_s = time.perf_counter() - t0
         #: seconds of fresh C compilation (0 when every artefact came from the cache)
@@ -113,62 +156,123 @@ class NMPC(Controller):
         self._cmd_prev = 0.0
         self._solve_ms: list[float] = []
         self._failures = 0
+        self._retries = 0
         self._fail_reasons: dict[str, int] = {}
+        self._retry_reasons: dict[str, int] = {}
         self._first = True
         self._log: dict[str, float] = {}
         self._k = 0
+        self._fails_in_row = 0
+        self._healthy_in_row = 0
+        self._safe_active = False
+        self._safe_samples = 0
+        self.backup.reset()
 
-    def _params(self, est, meas: Measurement, setpoint: Setpoint | None) -> np.ndarray:
+    def _setpoints(self, est, meas: Measurement, setpoint: Setpoint | None) -> np.ndarray:
         psi_now = est.xr[self._ipsi]
         if setpoint is None:
-            sp = np.full(self.N, psi_now)
-        else:
-            times = meas.t_s + self.period_s * np.arange(1, self.N + 1)
-            sp = psi_now + wrap_pi(setpoint.preview(times) - psi_now)
-        return self.ms.params(est.xr, meas.rudder, est.current_ne, est.rudder_bias, sp)
+            return np.full(self.N, psi_now)
+        times = meas.t_s + self.period_s * np.arange(1, self.N + 1)
+        return psi_now + wrap_pi(setpoint.known(meas.t_s, times) - psi_now)
+
+    def _cold_start(self, p: np.ndarray) -> np.ndarray:
+        """Roll-out of the safe controller's feedback law on the prediction model."""
+        nx = self.ms.nx
+        sp = p[nx + 6 : nx + 6 + self.N]
+        names = list(RIX)
+
+        def law(x, d_prev, k):
+            return self.backup.feedback(dict(zip(names, x)), float(sp[k]))
+
+        return self.ms.rollout(p, law)
+
+    def plan_problem(self, w: np.ndarray, d_meas: float) -> str:
+        """Why the plan ``w`` must not be used ("" when it may): non-finite values, a planned
+        rudder outside the angle or move limits (plus ``limit_tolerance_rad``), or predicted
+        states outside :data:`STATE_ENVELOPE`."""
+        if not np.isfinite(w).all():
+            return "plan not finite"
+        ms, tol = self.ms, self.limit_tol
+        D = ms.rudder_plan(w)
+        worst = float(np.max(np.abs(D)))
+        if worst > ms.angle + tol:
+            return f"planned rudder outside +-{math.degrees(ms.angle):.0f} deg"
+        moves = np.abs(np.diff(D, prepend=d_meas))
+        if float(np.max(moves)) > ms.move + tol:
+            return f"planned rudder move above {math.degrees(ms.move):.0f} deg per period"
+        X = w[ms.ix]
+        for n, lim in STATE_ENVELOPE.items():
+            if float(np.max(np.abs(X[:, RIX[n]]))) > lim:
+                return f"predicted {n} outside the physical envelope (|{n}| > {lim:g})"
+        return ""
+
+    def _solve(self, w0: np.ndarray, p: np.ndarray, iters: int, d_meas: float) -> tuple[np.ndarray | None, str]:
+        """One checked solve: (plan or None, failure reason)."""
+        try:
+            w, ok, why = self.qp_solver.solve(w0, p, iters)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # a solver error is a failed solve, never a crash of the loop
+            if _is_interrupt(exc):
+                raise KeyboardInterrupt from exc
+            return None, f"exception {type(exc).__name__}: {exc}"
+        if not ok:
+            return None, why
+        why = self.plan_problem(w, d_meas)
+        return (None, why) if why else (w, "")
 
     def step(self, meas: Measurement, setpoint: Setpoint | None) -> float:
-        """Estimate, solve (warm-started), return the first planned rudder angle (rad)."""
+        """Estimate, solve (checked; cold restart; safe controller), return the rudder (rad)."""
         if self._first:
             self.estimator.reset(meas)
             est = self.estimator.estimate()
         else:
             est = self.estimator.step(meas, self._cmd_prev)
-        p = self._params(est, meas, setpoint)
-        if self._w is None:
-            w0 = self.ms.rollout(est.xr, meas.rudder, meas.rudder + est.rudder_bias, est.current_ne)
-            iters = self.initial_iterations
-        else:
-            w0, iters = self.ms.shift(self._w), self.sqp_iterations
+        safe_cmd = self.backup.step(meas, setpoint)
+        sp = self._setpoints(est, meas, setpoint)
+        p = self.ms.params(est.xr, meas.rudder, est.current_ne, est.rudder_bias, est.yaw_bias, sp)
         t0 = time.perf_counter()
-        try:
-            w, ok, why = self.qp_solver.solve(w0, p, iters)
-        except KeyboardInterrupt:
-            raise
-        except Exception as exc:  # a solver error is a failed sample, never a crash of the loop
-            if "KeyboardInterrupt" in str(exc) or "interrupted" in str(exc).lower():
-                raise KeyboardInterrupt from exc  # CasADi wraps Ctrl-C in a RuntimeError
-            w, ok, why = w0, False, f"exception {type(exc).__name__}: {exc}"
+        cold = self._w is None or not np.isfinite(p).all()
+        w0 = self._cold_start(p) if cold else self.ms.shift(self._w)
+        w, why = self._solve(w0, p, self.initial_iterations if cold else self.sqp_iterations, meas.rudder)
+        if w is None and not cold:
+            self._retries += 1
+            self._retry_reasons[why] = self._retry_reasons.get(why, 0) + 1
+            w, why = self._solve(self._cold_start(p), p, self.initial_iterations, meas.rudder)
         ms = (time.perf_counter() - t0) * 1e3
         if not self._first:
             self._solve_ms.append(ms)
-        if ok and not self._first and ms > self.max_solve_ms:
-            ok, why = False, f"slow solve (> {self.max_solve_ms:g} ms)"
-        if ok:
-            self._w = w
+        valid = w is not None
+        self._w = w
+        if valid and not self._first and ms > self.max_solve_ms:
+            valid, why = False, f"slow solve (> {self.max_solve_ms:g} ms)"
+        if valid:
+            self._fails_in_row, self._healthy_in_row = 0, self._healthy_in_row + 1
+            if self._safe_active and self._healthy_in_row >= self.healthy_after:
+                self._safe_active = False
         else:
             self._failures += 1
             self._fail_reasons[why] = self._fail_reasons.get(why, 0) + 1
-            self._w = w0  # shifted previous plan (or the initial guess)
-        cmd = float(np.clip(self.ms.rudder_plan(self._w)[0], -self.P.rudder_max, self.P.rudder_max))
+            self._fails_in_row, self._healthy_in_row = self._fails_in_row + 1, 0
+            if self._fails_in_row >= self.fallback_after:
+                self._safe_active = True
+        use_safe = self._safe_active or not valid
+        if use_safe:
+            cmd = safe_cmd
+            self._safe_samples += 1
+        else:
+            cmd = float(np.clip(self.ms.rudder_plan(w)[0], -self.P.rudder_max, self.P.rudder_max))
+            self.backup.follow(meas, cmd)
         self._first = False
         self._cmd_prev = cmd
         self._k += 1
         self._log = {
             "current_north_est_mps": float(est.current_ne[0]),
             "current_east_est_mps": float(est.current_ne[1]),
-            "rudder_bias_est_rad": float(est.rudder_bias),
+            "yaw_bias_float_est_rads2": float(est.yaw_bias[0]),
+            "yaw_bias_glider_est_rads2": float(est.yaw_bias[1]),
             "solve_ms": ms,
+            "safe_controller": 1.0 if use_safe else 0.0,
         }
         return cmd
 
@@ -177,9 +281,12 @@ class NMPC(Controller):
         return {
             "median_ms": float(np.median(s)),
             "p95_ms": float(np.percentile(s, 95)),
+            "p99_ms": float(np.percentile(s, 99)),
             "max_ms": float(np.max(s)),
             "solves": len(self._solve_ms),
             "failures": self._failures,
+            "cold_restarts": self._retries,
+            "safe_controller_samples": self._safe_samples,
             "build_s": float(self.build_s),
             "setup_s": float(self.setup_s),
         }
@@ -189,10 +296,16 @@ class NMPC(Controller):
 
     def messages(self) -> list[str]:
         out = []
+        if self._retries:
+            reasons = "; ".join(f"{n} x {why}" for why, n in self._retry_reasons.items())
+            out.append(
+                f"{self.name}: {self._retries} of {self._k} warm-started NMPC solves were discarded and "
+                f"solved again from a cold start ({reasons})"
+            )
         if self._failures:
             reasons = "; ".join(f"{n} x {why}" for why, n in self._fail_reasons.items())
             out.append(
-                f"{self.name}: {self._failures} of {self._k} NMPC solves failed and fell back to "
-                f"the shifted previous plan ({reasons})"
+                f"{self.name}: {self._failures} of {self._k} samples had no valid NMPC plan ({reasons}); "
+                f"the safe controller (LQI) steered in {self._safe_samples} samples"
             )
         return out

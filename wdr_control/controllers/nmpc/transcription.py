@@ -5,7 +5,8 @@ KKT system): ``X_k`` the reduced state (``REDUCED_NAMES``), ``D_k`` the rudder p
 period ``k``.  Within period ``k`` the rudder ramps linearly from ``D_{k-1}`` to ``D_k``
 (``D_{-1}`` = measured rudder), matching the rate-limited actuator; RK4 with ``substeps``
 steps per period on the prediction model.  Parameter vector
-``p = [x_hat (nx), d_meas, current north/east (2), rudder offset, set points (N), env (ENV_NAMES)]``:
+``p = [x_hat (nx), d_meas, current north/east (2), rudder offset, yaw-acceleration biases
+float/glider (2, rad/s^2), set points (N), env (ENV_NAMES)]``:
 the environment (waves, mean thrust) is a runtime parameter, so one compiled problem serves
 every sea state.
 """
@@ -49,21 +50,18 @@ class MultipleShooting:
         limits: RudderLimits,
     ):
         nx = pred.nx
-        self.pred, self.N, self.Ts, self.nx = pred, N, Ts, nx
+        self.pred, self.N, self.Ts, self.nx, self.substeps = pred, N, Ts, nx, substeps
         xs, d0, d1, c = ca.SX.sym("x", nx), ca.SX.sym("d0"), ca.SX.sym("d1"), ca.SX.sym("c", 2)
+        bs = ca.SX.sym("b", 2)
         ne = len(pred.env_nominal)
         es = ca.SX.sym("env", ne)
-        #: one shooting interval ``(x, d0, d1, current, env) -> x_next``
+        #: one shooting interval ``(x, d0, d1, current, yaw biases, env) -> x_next``
         self.interval = ca.Function(
-            "nmpc_interval", [xs, d0, d1, c, es], [pred.step_ramp(xs, d0, d1, c, Ts, substeps, es)]
+            "nmpc_interval", [xs, d0, d1, c, bs, es], [pred.step_ramp(xs, d0, d1, c, Ts, substeps, es, bs)]
         )
-        xn_s = self.interval(xs, d0, d1, c, es)
-        #: the interval and its Jacobian with respect to (x, d0, d1)
-        self.interval_jac = ca.Function(
-            "nmpc_interval_jac", [xs, d0, d1, c, es], [xn_s, ca.jacobian(xn_s, ca.vertcat(xs, d0, d1))]
-        )
+        self._interval_syms = (xs, d0, d1, c, bs, es)
         self.nw = nx * (N + 1) + N
-        self.npar = nx + 1 + 2 + 1 + N + ne
+        self.npar = nx + 1 + 2 + 1 + 2 + N + ne
         blk = nx + 1
         self.ix = np.array([[k * blk + i for i in range(nx)] for k in range(N + 1)])
         self.id = np.array([k * blk + nx for k in range(N)])
@@ -72,8 +70,9 @@ class MultipleShooting:
         X, D = self.unpack(self.w)
         p = self.p
         self.x_hat, self.d_meas, self.cur, self.bias = p[:nx], p[nx], p[nx + 1 : nx + 3], p[nx + 3]
-        sp = p[nx + 4 : nx + 4 + N]
-        self.env = p[nx + 4 + N :]
+        self.yaw_bias = p[nx + 4 : nx + 6]
+        self.sp = sp = p[nx + 6 : nx + 6 + N]
+        self.env = p[nx + 6 + N :]
         self.X, self.D = X, D
         self.Dprev = ca.vertcat(self.d_meas, D[:-1])
         self.residuals = residuals(X[i_psi, 1:].T, X[i_r, 1:].T, D, self.Dprev, sp, weights)
@@ -83,6 +82,19 @@ class MultipleShooting:
         self.lbw = -np.inf * np.ones(self.nw)
         self.ubw = np.inf * np.ones(self.nw)
         self.lbw[self.id], self.ubw[self.id] = -limits.angle, limits.angle
+        #: rudder limits of the plan (rad, rad per period)
+        self.angle, self.move = limits.angle, limits.move
+
+    @property
+    def interval_jac(self) -> ca.Function:
+        """The interval and its Jacobian with respect to (x, d0, d1), by AD of the whole
+        expanded interval (the ``rti-qrqp`` solver's data)."""
+        if getattr(self, "_interval_jac", None) is None:
+            syms = self._interval_syms
+            xn = self.interval(*syms)
+            jac = ca.jacobian(xn, ca.vertcat(*syms[:3]))
+            self._interval_jac = ca.Function("nmpc_interval_jac", list(syms), [xn, jac])
+        return self._interval_jac
 
     def unpack(self, w):
         """(X nx x (N+1), D N) of a symbolic decision vector."""
@@ -97,6 +109,7 @@ class MultipleShooting:
             (self.Dprev + self.bias).T,
             (D + self.bias).T,
             ca.repmat(self.cur, 1, self.N),
+            ca.repmat(self.yaw_bias, 1, self.N),
             ca.repmat(self.env, 1, self.N),
         )
 
@@ -122,10 +135,10 @@ class MultipleShooting:
         gval = ca.vertcat(self.X[:, 0] - self.x_hat, ca.vec(self.X[:, 1:] - Xn), self.D - self.Dprev)
         return gval, Jg
 
-    def params(self, xr, d_meas: float, current_ne, bias: float, sp, env=None) -> np.ndarray:
+    def params(self, xr, d_meas: float, current_ne, bias: float, yaw_bias, sp, env=None) -> np.ndarray:
         """Numeric parameter vector ``p`` (``env`` defaults to the prediction's ``env_nominal``)."""
         env = self.pred.env_nominal if env is None else env
-        return np.concatenate([xr, [d_meas], current_ne, [bias], sp, env])
+        return np.concatenate([xr, [d_meas], current_ne, [bias], yaw_bias, sp, env])
 
     def rudder_plan(self, w: np.ndarray) -> np.ndarray:
         """The planned rudder D (rad) of a numeric decision vector."""
@@ -139,16 +152,19 @@ class MultipleShooting:
         ws[self.id[:-1]] = w[self.id][1:]
         return ws
 
-    def rollout(self, xr, rudder: float, model_rudder: float, current_ne) -> np.ndarray:
-        """Cold start: the prediction rolled out with ``model_rudder`` held (no gaps); the
-        planned rudder is ``rudder`` throughout."""
+    def rollout(self, p: np.ndarray, law=None) -> np.ndarray:
+        """Cold start: the prediction of parameters ``p`` rolled out over the horizon (no
+        gaps) under the feedback law ``law(x, d_prev, k) -> rudder`` (rad; default: the
+        measured rudder held), the planned rudder clipped to the angle and move limits."""
+        nx = self.nx
+        x, d_prev = np.asarray(p[:nx], float), float(p[nx])
+        cur, bias, yb = p[nx + 1 : nx + 3], float(p[nx + 3]), p[nx + 4 : nx + 6]
         w = np.zeros(self.nw)
-        x = np.asarray(xr, float)
         w[self.ix[0]] = x
         for k in range(self.N):
-            x = np.array(self.interval(x, model_rudder, model_rudder, current_ne, self.pred.env_nominal)).ravel()
-            if not np.all(np.isfinite(x)):
-                x = w[self.ix[k]]
-            w[self.ix[k + 1]] = x
-        w[self.id] = rudder
+            d = d_prev if law is None else float(law(x, d_prev, k))
+            d = float(np.clip(np.clip(d, d_prev - self.move, d_prev + self.move), -self.angle, self.angle))
+            xn = np.array(self.interval(x, d_prev + bias, d + bias, cur, yb, self.pred.env_nominal)).ravel()
+            x = xn if np.all(np.isfinite(xn)) else x
+            w[self.ix[k + 1]], w[self.id[k]], d_prev = x, d, d
         return w
