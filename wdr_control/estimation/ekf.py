@@ -40,9 +40,16 @@ from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
 from .prediction import RIX, PredictionModel, reduce_state
 
-NZ = 14
+NZ = 15
 IC = slice(10, 12)  # current (north, east) in z
 IB = slice(12, 14)  # yaw-acceleration biases (float, glider) in z
+IM = 14  # share of the current acting on the glider (0..1) in z
+_IE_SHARE = ENV_IX["current_on_glider"]
+
+
+def _with_share(env, share):
+    """The environment vector with the glider's current share replaced by ``share``."""
+    return ca.vertcat(env[:_IE_SHARE], share, env[_IE_SHARE + 1 :])
 
 
 @dataclass
@@ -54,6 +61,7 @@ class Estimate:
     current_ne: np.ndarray
     yaw_bias: np.ndarray
     rudder_bias: float = 0.0
+    current_on_glider: float = 0.0
 
 
 @dataclass
@@ -80,6 +88,8 @@ class EKFSettings:
     gps_velocity_std: float = 0.02  # m/s, assumed GPS velocity noise
     initial_current_std: float = 0.2  # m/s
     initial_yaw_bias_std: float = 5e-3  # rad/s^2
+    q_current_share: float = 2e-3  # 1/sqrt(s), share of the current acting on the glider
+    initial_current_share_std: float = 0.3
     max_current_mps: float = 2.0  # m/s, strongest ocean surface currents
     max_yaw_bias_float: float = 0.1  # rad/s^2, see docs/nmpc.md
     max_yaw_bias_glider: float = 0.1  # rad/s^2, see docs/nmpc.md
@@ -108,7 +118,7 @@ class CurrentEKF:
         # (small generated code), its Jacobian by AD through those calls
         h = self.Ts / substeps
         zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
-        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], 0.0, h, 1, es, zs[IB])
+        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], 0.0, h, 1, _with_share(es, zs[IM]), zs[IB])
         sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
         z = ca.MX.sym("z", NZ)
         d = ca.MX.sym("delta")
@@ -120,7 +130,7 @@ class CurrentEKF:
         F = ca.jacobian(zk, z)
         fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
         zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
-        y = pred.h(zh[:10], dh, zh[IC], eh)
+        y = pred.h(zh[:10], dh, zh[IC], _with_share(eh, zh[IM]))
         H = ca.jacobian(y, zh)
         hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
@@ -155,6 +165,7 @@ class CurrentEKF:
                 s.q_current,
                 s.q_yaw_bias,
                 s.q_yaw_bias,
+                s.q_current_share,
             ]
         )
         return q
@@ -165,6 +176,7 @@ class CurrentEKF:
         z[RIX["psi_F"]], z[RIX["psi_G"]] = meas.psi_float, meas.psi_glider
         z[RIX["r_F"]], z[RIX["r_G"]] = meas.r_float, meas.r_glider
         z[RIX["u"]] = math.hypot(meas.float_vn, meas.float_ve)
+        z[IM] = self.pred.current_on_glider
         self.z = z
         p0 = np.array(
             [
@@ -182,6 +194,7 @@ class CurrentEKF:
                 self.s.initial_current_std,
                 self.s.initial_yaw_bias_std,
                 self.s.initial_yaw_bias_std,
+                self.s.initial_current_share_std,
             ]
         )
         self.P = np.diag(p0**2)
@@ -210,6 +223,7 @@ class CurrentEKF:
             self.z[IC] = c * (s.max_current_mps / speed)
         lim = (s.max_yaw_bias_float, s.max_yaw_bias_glider)
         self.z[IB] = np.clip(self.z[IB], [-lim[0], -lim[1]], lim)
+        self.z[IM] = min(1.0, max(0.0, self.z[IM]))
 
     def step(self, meas, cmd_prev: float) -> Estimate:
         """Predict from the previous sample with the command sent then, update with ``meas``.
@@ -229,7 +243,7 @@ class CurrentEKF:
         return self.estimate()
 
     def estimate(self) -> Estimate:
-        return Estimate(self.z[:10].copy(), self.z[IC].copy(), self.z[IB].copy())
+        return Estimate(self.z[:10].copy(), self.z[IC].copy(), self.z[IB].copy(), 0.0, float(self.z[IM]))
 
 
 class OracleEstimator:
@@ -246,7 +260,7 @@ class OracleEstimator:
         env = np.asarray(meas.env, dtype=float)
         speed, direction = env[ENV_IX["current_speed_mps"]], env[ENV_IX["current_dir_rad"]]
         c = speed * np.array([math.cos(direction), math.sin(direction)])
-        return Estimate(reduce_state(meas.x_true), c, np.zeros(2))
+        return Estimate(reduce_state(meas.x_true), c, np.zeros(2), 0.0, float(env[ENV_IX["current_on_glider"]]))
 
     def step(self, meas, cmd_prev: float) -> Estimate:
         self._est = self._from(meas)

@@ -65,6 +65,8 @@ class PredictionModel:
         self.model = build_model(params, "averaged")
         self.env_nominal = np.asarray(env_nominal, dtype=float).copy()
         self.current_on_glider = float(current_on_glider)
+        # the share is a runtime input (the env entry), defaulting to this assumption
+        self.env_nominal[ENV_IX["current_on_glider"]] = self.current_on_glider
         self.nx = len(REDUCED_NAMES)
         xr = ca.SX.sym("xr", self.nx)
         d = ca.SX.sym("delta")
@@ -78,7 +80,6 @@ class PredictionModel:
         runtime = {
             "current_speed_mps": ca.sqrt(cs[0] ** 2 + cs[1] ** 2),
             "current_dir_rad": ca.atan2(cs[1], cs[0]),
-            "current_on_glider": self.current_on_glider,
         }
         env = ca.vertcat(*[runtime.get(n, e[ENV_IX[n]]) for n in ENV_NAMES])
         M = self.model

@@ -39,6 +39,7 @@ import warnings
 import numpy as np
 
 from ...estimation import RIX, EKFSettings, PredictionModel, make_estimator
+from ...model import ENV_IX
 from ...numerics import compile_cache
 from ...settings.toml_reader import TableReader
 from ..base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
@@ -101,7 +102,7 @@ class NMPC(Controller):
         self.healthy_after = r.integer("healthy_after", 5, min=1, max=1000)
         self.limit_tol = r.number("limit_tolerance_rad", 1e-3, nonnegative=True, max=0.1, unit="rad")
         self.estimator_kind = r.string("estimator", "ekf", choices=ESTIMATORS)
-        self.current_on_glider = r.number("current_on_glider", 0.0, min=0.0, max=1.0)
+        self.current_on_glider = r.number("current_on_glider", 0.5, min=0.0, max=1.0)
         self.use_compile = r.boolean("compile", True)
         ekf = EKFSettings()
         er = r.table("ekf")
@@ -142,6 +143,8 @@ class NMPC(Controller):
             self.qp_solver = RTISolver(self.ms, self.levenberg, self.use_compile)
         else:
             self.qp_solver = IpoptSolver(self.ms)
+        self._env = self.pred.env_nominal.copy()
+        self._ie_share = ENV_IX["current_on_glider"]
         #: the safe controller (LQI at this period on the same design model)
         self.backup = LQI(f"{name}-safe", {"period_s": self.period_s, "target": self.target}, context)
         #: seconds spent setting up (includes C compilation on a cold cache)
@@ -230,7 +233,8 @@ class NMPC(Controller):
             est = self.estimator.step(meas, self._cmd_prev)
         safe_cmd = self.backup.step(meas, setpoint)
         sp = self._setpoints(est, meas, setpoint)
-        p = self.ms.params(est.xr, meas.rudder, est.current_ne, est.rudder_bias, est.yaw_bias, sp)
+        self._env[self._ie_share] = est.current_on_glider
+        p = self.ms.params(est.xr, meas.rudder, est.current_ne, est.rudder_bias, est.yaw_bias, sp, self._env)
         t0 = time.perf_counter()
         cold = self._w is None or not np.isfinite(p).all()
         w0 = self._cold_start(p) if cold else self.ms.shift(self._w)
@@ -271,6 +275,7 @@ class NMPC(Controller):
             "current_east_est_mps": float(est.current_ne[1]),
             "yaw_bias_float_est_rads2": float(est.yaw_bias[0]),
             "yaw_bias_glider_est_rads2": float(est.yaw_bias[1]),
+            "current_on_glider_est": float(est.current_on_glider),
             "solve_ms": ms,
             "safe_controller": 1.0 if use_safe else 0.0,
         }

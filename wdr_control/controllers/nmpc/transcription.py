@@ -159,12 +159,13 @@ class MultipleShooting:
         nx = self.nx
         x, d_prev = np.asarray(p[:nx], float), float(p[nx])
         cur, bias, yb = p[nx + 1 : nx + 3], float(p[nx + 3]), p[nx + 4 : nx + 6]
+        env = p[nx + 6 + self.N :]
         w = np.zeros(self.nw)
         w[self.ix[0]] = x
         for k in range(self.N):
             d = d_prev if law is None else float(law(x, d_prev, k))
             d = float(np.clip(np.clip(d, d_prev - self.move, d_prev + self.move), -self.angle, self.angle))
-            xn = np.array(self.interval(x, d_prev + bias, d + bias, cur, yb, self.pred.env_nominal)).ravel()
+            xn = np.array(self.interval(x, d_prev + bias, d + bias, cur, yb, env)).ravel()
             x = xn if np.all(np.isfinite(xn)) else x
             w[self.ix[k + 1]], w[self.id[k]], d_prev = x, d, d
         return w
