@@ -40,3 +40,28 @@ def test_float_lag_of_a_delayed_signal():
     rg = np.where(t > 50, 3.0, 0.0) * (1 - np.exp(-(t - 50).clip(0) / 2))
     rf = np.interp(t - 4.0, t, rg)
     assert abs(float_lag_s(t, rf, rg, 50.0) - 4.0) < 0.11
+
+
+def test_step_windows_do_not_depend_on_the_controller():
+    from wdr_control.metrics import step_windows
+
+    assert step_windows([0.0, 200.0, 400.0], 600.0) == [(0.0, 0.0, 200.0), (200.0, 200.0, 400.0), (400.0, 400.0, 600.0)]
+    assert step_windows([0.0, 200.0, 400.0], 600.0, 40.0) == [
+        (0.0, 0.0, 160.0),
+        (160.0, 200.0, 360.0),
+        (360.0, 400.0, 600.0),
+    ]
+
+
+def test_judge_requires_every_step():
+    from wdr_control.metrics import judge, step_metrics
+    from wdr_control.settings import Criteria
+
+    t = np.arange(0, 400.01, 0.1)
+    sp = np.where(t < 200, 30.0, -30.0)
+    psi = np.where(t < 200, 30 * (1 - np.exp(-t / 10)), 30.0)  # never leaves 30 deg after the change
+    steps = step_metrics(t, psi, sp, (0.0, 200.0))
+    assert steps[0]["settling_time_s"] < 90 and steps[1]["settling_time_s"] is None
+    entry = {"target": "float", "float": {"steps": steps}, "solver": None}
+    v = judge(entry, Criteria())
+    assert not v["settling_time_s"] and not v["pass"]

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from wdr_control.metrics import heading_metrics
+from wdr_control.metrics import heading_metrics, step_metrics
 from wdr_control.settings import Sensors, load_study
 from wdr_control.simulation import simulate
 
@@ -126,17 +126,13 @@ def test_step_schedule_with_sensor_noise(step_study):
 
 
 def _check_every_step(res, study, steady_max_deg):
-    """Each set-point step settles within +-2 deg in <= 90 s with |steady error| <= steady_max_deg.
-    The NMPC previews the known schedule and starts the next turn up to one horizon early,
-    so each step is judged from its change time until one horizon before the next change."""
+    """Each set-point step settles within +-2 deg in <= 90 s with |steady error| <= steady_max_deg,
+    judged over its window (metrics.step_windows: from the change -- or the study's
+    preview_s before it -- to the next one; the same windows for every controller)."""
     c = res.columns
-    sched = study.setpoint.schedule
-    spec = _spec(study, "nmpc")
-    horizon = spec.settings["horizon_steps"] * spec.settings["period_s"]
-    ends = [t - horizon for t, _ in sched[1:]] + [study.duration_s + 1.0]
-    for (t0, _h), t1 in zip(sched, ends):
-        seg = (c["t_s"] >= t0) & (c["t_s"] < t1)
-        m = heading_metrics(c["t_s"][seg], c["psi_float_deg"][seg], c["setpoint_deg"][seg], (t0,))
-        assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, (t0, m)
-        assert abs(m["steady_error_deg"]) <= steady_max_deg, (t0, m)
+    steps = step_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"], res.change_times, study.setpoint.preview_s)
+    assert len(steps) == len(study.setpoint.schedule)
+    for m in steps:
+        assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, m
+        assert abs(m["steady_error_deg"]) <= steady_max_deg, m
     assert res.solver["failures"] == 0

@@ -8,6 +8,12 @@
 - steady_error_deg: mean error (set point - heading) over the last 100 s
 - oscillation_pp_deg: max - min error over the last 100 s
 
+Per-step metrics (:func:`step_metrics`, ``steps`` in a metrics entry): the same five figures
+for each set-point step over its window (:func:`step_windows`): from the change to the next
+change, or with the study's ``[setpoint] preview_s`` from ``preview_s`` before the change to
+``preview_s`` before the next one -- the same windows for every controller, whatever it
+knows of the schedule.
+
 Pass/fail against a study's or sweep's ``[criteria]`` (:class:`~wdr_control.settings.Criteria`,
 the same for every controller) is :func:`judge`; :func:`lost_control` is the flag of a run
 whose heading is far off for long (docs/sweep.md).
@@ -60,6 +66,40 @@ def heading_metrics(
     }
 
 
+def step_windows(change_times, t_end: float, preview_s: float = 0.0) -> list[tuple[float, float, float]]:
+    """``(start, change, end)`` (s) of each set-point step: the window of step ``i`` runs
+    from ``preview_s`` before its change to ``preview_s`` before the next change (the first
+    from the start, the last to ``t_end``).  The windows depend only on the schedule and the
+    study's preview, never on the controller judged."""
+    ch = sorted(float(c) for c in (change_times or (0.0,)) if c <= t_end)
+    ch = ch or [0.0]
+    out = []
+    for i, c in enumerate(ch):
+        start = ch[0] if i == 0 else max(ch[i - 1], c - preview_s)
+        end = t_end if i + 1 == len(ch) else max(c, ch[i + 1] - preview_s)
+        out.append((start, c, end))
+    return out
+
+
+def step_metrics(t, psi_deg, setpoint_deg, change_times=(0.0,), preview_s: float = 0.0) -> list[dict]:
+    """:func:`heading_metrics` of every set-point step over its :func:`step_windows` window
+    (settling and overshoot from the change, steady error and oscillation over the last
+    ``TAIL_S`` of the window); each dict also holds ``start_s``, ``change_s``, ``end_s``."""
+    t = np.asarray(t, float)
+    psi, sp = np.asarray(psi_deg, float), np.asarray(setpoint_deg, float)
+    out = []
+    windows = step_windows(change_times, float(t[-1]), preview_s)
+    for k, (start, change, end) in enumerate(windows):
+        last = k + 1 == len(windows)
+        # the same 1e-9 s tolerance as Setpoint.at: a sample at a change time belongs to the new step
+        seg = (t >= start - 1e-9) & ((t <= end + 1e-9) if last else (t < end - 1e-9))
+        if not np.any(seg):
+            continue
+        m = heading_metrics(t[seg], psi[seg], sp[seg], (change,))
+        out.append({"start_s": start, "change_s": change, "end_s": end, **m})
+    return out
+
+
 def lost_control(
     t,
     psi_deg,
@@ -95,7 +135,8 @@ def lost_control(
 
 
 def judge(entry: dict, criteria, lost: bool = False) -> dict:
-    """Pass/fail of one controller's metrics against the criteria.
+    """Pass/fail of one controller's metrics against the criteria: every set-point step
+    (``steps``, :func:`step_metrics`) must meet each heading criterion.
 
     Parameters
     ----------
@@ -114,18 +155,22 @@ def judge(entry: dict, criteria, lost: bool = False) -> dict:
         criterion met and control not lost.  A missing metric (never settled, diverged) fails.
     """
     h = entry.get(entry.get("target") or "float") or {}
+    steps = h.get("steps") or [h]
 
     def ok(v, limit, absolute=False):
         return v is not None and np.isfinite(v) and (abs(v) if absolute else v) <= limit
+
+    def every(key, limit, absolute=False):
+        return all(ok(m.get(key), limit, absolute) for m in steps)
 
     s = entry.get("solver") or {}
     solves, fails = s.get("solves") or 0, s.get("failures") or 0
     frac = fails / solves if solves else 0.0
     out = {
-        "settling_time_s": ok(h.get("settling_time_s"), criteria.settling_time_s),
-        "overshoot_deg": ok(h.get("overshoot_deg"), criteria.overshoot_deg),
-        "steady_error_deg": ok(h.get("steady_error_deg"), criteria.steady_error_deg, absolute=True),
-        "oscillation_pp_deg": ok(h.get("oscillation_pp_deg"), criteria.oscillation_pp_deg),
+        "settling_time_s": every("settling_time_s", criteria.settling_time_s),
+        "overshoot_deg": every("overshoot_deg", criteria.overshoot_deg),
+        "steady_error_deg": every("steady_error_deg", criteria.steady_error_deg, absolute=True),
+        "oscillation_pp_deg": every("oscillation_pp_deg", criteria.oscillation_pp_deg),
         "max_failure_fraction": bool(frac <= criteria.max_failure_fraction) and not entry.get("diverged", False),
     }
     out = {k: bool(v) for k, v in out.items()}
@@ -167,9 +212,11 @@ def result_metrics(res) -> dict:
     c = res.columns
     closed = res.target is not None
     ch = res.change_times or (0.0,)
-    out = {"target": res.target}
+    out = {"target": res.target, "preview_s": res.preview_s}
     for body, col in (("float", "psi_float_deg"), ("glider", "psi_glider_deg")):
         out[body] = heading_metrics(c["t_s"], c[col], c["setpoint_deg"], ch) if closed else None
+        if closed and len(ch) > 1:
+            out[body]["steps"] = step_metrics(c["t_s"], c[col], c["setpoint_deg"], ch, res.window_preview_s)
     out["rudder"] = rudder_metrics(c["t_s"], c["rudder_deg"])
     out["solver"] = res.solver
     out["wall_s"] = res.wall_s

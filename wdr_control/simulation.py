@@ -64,6 +64,10 @@ class SimResult:
     faults: int = 0
     #: controller samples in the run
     samples: int = 0
+    #: how far ahead (s) the controller used the set-point schedule (0: no preview)
+    preview_s: float = 0.0
+    #: the study's ``[setpoint] preview_s``: the start of every controller's step windows
+    window_preview_s: float = 0.0
 
 
 def initial_state(study: Study) -> np.ndarray:
@@ -255,6 +259,8 @@ def simulate(
         change_times=tuple(sched),
         faults=faults,
         samples=n_blocks,
+        preview_s=float(getattr(ctl, "preview_s", 0.0) or 0.0),
+        window_preview_s=study.setpoint.preview_s if study.setpoint else 0.0,
     )
 
 

@@ -82,7 +82,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def format_table(summary: dict) -> str:
     """Per controller: runs, pass rate, lost control, IAE p50/p90/max (deg s)."""
-    rows = [("controller", "runs", "pass rate", "lost control", "IAE p50 deg s", "IAE p90 deg s", "IAE max deg s")]
+    head = ("controller", "preview s", "runs", "pass rate", "lost control")
+    rows = [head + ("IAE p50 deg s", "IAE p90 deg s", "IAE max deg s")]
 
     def f(v, p=0):
         return "-" if v is None else f"{v:.{p}f}"
@@ -92,6 +93,7 @@ def format_table(summary: dict) -> str:
         rows.append(
             (
                 name,
+                f(c.get("preview_s") or 0.0),
                 str(c["runs"]),
                 "-" if c["pass_rate"] is None else f"{c['pass_rate'] * 100:.0f} %",
                 f"{c['lost_control']} ({f((c['lost_control_rate'] or 0) * 100)} %)",

@@ -17,6 +17,7 @@ def format_table(metrics: dict) -> str:
         (
             "controller",
             "target",
+            "preview s",
             "body",
             "IAE deg s",
             "settle s",
@@ -40,6 +41,7 @@ def format_table(metrics: dict) -> str:
                 (
                     name if body == "float" else "",
                     (m["target"] or "open loop") if body == "float" else "",
+                    f(m.get("preview_s") or 0.0, 0) if body == "float" else "",
                     body,
                     f(h and h["iae_deg_s"], 0),
                     f(h and h["settling_time_s"]),

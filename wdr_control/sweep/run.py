@@ -327,6 +327,7 @@ def summarise(spec: SweepSpec, rows: list[dict[str, Any]], controllers: list[str
         n = len(rs)
         per[name] = {
             "runs": n,
+            "preview_s": max((r.get("preview_s") or 0.0 for r in rs), default=0.0),
             "passed": sum(bool(r["pass"]) for r in rs),
             "pass_rate": sum(bool(r["pass"]) for r in rs) / n if n else None,
             "lost_control": sum(bool(r["lost_control"]) for r in rs),

@@ -21,7 +21,7 @@ RUDDER_METRICS = ("max_abs_deg", "max_rate_deg_s", "travel_deg")
 SOLVER_STATS = ("median_ms", "p95_ms", "max_ms", "solves", "failures", "build_s", "setup_s")
 #: the metrics.json entry flattened: one column each (missing: empty)
 METRIC_COLUMNS = (
-    ("target",)
+    ("target", "preview_s")
     + tuple(f"{b}.{m}" for b in ("float", "glider") for m in BODY_METRICS)
     + tuple(f"rudder.{m}" for m in RUDDER_METRICS)
     + tuple(f"solver.{m}" for m in SOLVER_STATS)

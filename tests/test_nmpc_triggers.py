@@ -1,0 +1,58 @@
+"""The scenarios that made the earlier NMPC lose control (waves toward 120-240 deg, a beam
+current on the float, a current on both bodies, H = 0.35 m, an unpreviewed +-60 deg
+schedule): no loss of control, <= 1 % failed solves, every step settles (<= 90 s into
++-2 deg, judged from change to change: metrics.step_metrics, no preview)."""
+
+import dataclasses
+import math
+
+import pytest
+
+from wdr_control.metrics import result_lost_control, step_metrics
+from wdr_control.settings import Current, Setpoint, Waves, load_study
+from wdr_control.simulation import simulate
+
+from .conftest import study_file
+
+SCENARIOS = {
+    "waves toward 120 deg": dict(waves=(0.2, 8.0, 120.0)),
+    "waves toward 180 deg": dict(waves=(0.2, 8.0, 180.0)),
+    "waves toward 240 deg": dict(waves=(0.2, 8.0, 240.0)),
+    "current 0.25 m/s toward 90 deg on the float": dict(current=(0.25, 90.0, "float")),
+    "current 0.3 m/s toward 180 deg on both bodies": dict(current=(0.3, 180.0, "both")),
+    "H 0.35 m": dict(waves=(0.35, 8.0, 0.0)),
+    "+-60 deg every 120 s, no preview": dict(
+        schedule=((0.0, 60.0), (120.0, -60.0), (240.0, 60.0), (360.0, -60.0)), duration=480.0
+    ),
+}
+
+
+@pytest.fixture(scope="module")
+def base():
+    return load_study(study_file("default"))
+
+
+def _study(base, waves=None, current=None, schedule=None, duration=300.0):
+    st = dataclasses.replace(base, duration_s=duration)
+    if waves is not None:
+        st = dataclasses.replace(st, waves=Waves(waves[0], waves[1], math.radians(waves[2])))
+    if current is not None:
+        st = dataclasses.replace(st, current=Current(current[0], math.radians(current[1]), current[2]))
+    if schedule is not None:
+        sp = Setpoint("float", tuple((t, math.radians(h)) for t, h in schedule), preview_s=0.0)
+        st = dataclasses.replace(st, setpoint=sp)
+    return st
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_trigger_scenario_keeps_control_and_settles(base, name):
+    st = _study(base, **SCENARIOS[name])
+    assert st.setpoint.preview_s == 0.0
+    res = simulate(st, next(s for s in st.controllers if s.name == "nmpc"))
+    assert res.preview_s == 0.0
+    assert not result_lost_control(res, st.criteria), name
+    s = res.solver
+    assert s["failures"] <= 0.01 * s["solves"], res.messages
+    c = res.columns
+    for m in step_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"], res.change_times, 0.0):
+        assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, (name, m)
