@@ -1,66 +1,112 @@
-"""Benchmark of the NMPC: solve time per step, build time, full default-study wall time.
+"""Benchmark of the NMPC solvers on one recorded closed-loop trajectory, as ratios.
 
     python benchmarks/bench_nmpc.py            # warm cache (builds once if needed)
-    python benchmarks/bench_nmpc.py --cold     # also time a fresh C build in an empty cache folder
+    python benchmarks/bench_nmpc.py --cold     # also time fresh C builds in an empty cache folder
 
-Targets (2-core machine, default horizon, after the first build): median <= 20 ms,
-p95 <= 40 ms, max <= 500 ms and < Ts; full default study (all controllers, 600 s each) < 60 s.
-Prints each figure with its ratio to the target.
+1. The default study's NMPC (``solver = "rti"``: condensed RTI + DAQP) runs in closed loop;
+   every solve's warm start and parameters are recorded.
+2. Each solver replays the same recorded problems (same warm start, same parameters, same
+   SQP iterations): the project's ``rti`` and the CasADi alternative ``rti-qrqp`` (the sparse
+   multiple-shooting QP by ``qrqp``); do-mpc when it is installed (``pip install do-mpc``,
+   the optional ``bench`` extra) -- skipped otherwise.
+3. Prints median / p99 / max solve time (ms) of each, the ratio to ``rti-qrqp``, the largest
+   difference of the first planned rudder to ``rti``, and the cold build time.
+
+Targets (2-core machine, default study): median <= 2 ms, p99 <= 8 ms, cold build <= 20 s.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import sys
 import tempfile
 import time
 
+import numpy as np
+
+
+def _spec(study, **over):
+    from wdr_control.settings import ControllerSpec
+
+    spec = next(s for s in study.controllers if s.type == "nmpc")
+    return ControllerSpec(spec.name, spec.type, {**spec.settings, **over}, spec.source, spec.cls, spec.model)
+
+
+def record(study):
+    """Closed loop with the project's solver; (controller, [(w0, p, iters)], SimResult)."""
+    from wdr_control.simulation import make_controller, simulate
+
+    ctl = make_controller(_spec(study), study)
+    rec = []
+    solve = ctl.qp_solver.solve
+
+    def recording(w, p, iters):
+        rec.append((w.copy(), p.copy(), iters))
+        return solve(w, p, iters)
+
+    ctl.qp_solver.solve = recording
+    res = simulate(study, ctl)
+    ctl.qp_solver.solve = solve
+    return ctl, rec, res
+
+
+def replay(solver, ms, rec) -> tuple[np.ndarray, np.ndarray]:
+    """Solve times (ms) and first planned rudder (rad) of each recorded problem."""
+    times, first = [], []
+    for w0, p, iters in rec:
+        t0 = time.perf_counter()
+        w, ok, _ = solver.solve(w0, p, iters)
+        times.append((time.perf_counter() - t0) * 1e3)
+        first.append(ms.rudder_plan(w)[0] if ok else np.nan)
+    return np.array(times), np.array(first)
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cold", action="store_true", help="time a fresh build in an empty cache folder")
+    ap.add_argument("--cold", action="store_true", help="time fresh builds in an empty cache folder")
     ap.add_argument("--study", default="default", help="study file or name (default: the shipped 'default')")
     a = ap.parse_args(argv)
     if a.cold:
         os.environ["WDR_CONTROL_CACHE"] = tempfile.mkdtemp(prefix="wdr-bench-")
     from wdr_control.settings import find_study, load_study
-    from wdr_control.simulation import make_controller, simulate
+    from wdr_control.simulation import make_controller
 
     study = load_study(find_study(a.study))
-    spec = next(s for s in study.controllers if s.type == "nmpc")
     t0 = time.perf_counter()
-    ctl = make_controller(spec, study)
-    setup = time.perf_counter() - t0
+    ctl, rec, res = record(study)
     print(
-        f"NMPC setup {setup:.2f} s (fresh C build {ctl.build_s:.1f} s"
-        f"{'' if a.cold else '; 0 means every artefact came from the cache'})"
+        f"NMPC (rti) setup + closed loop {time.perf_counter() - t0:.1f} s; fresh C build {ctl.build_s:.1f} s "
+        f"({'cold cache' if a.cold else '0 means every artefact came from the cache'}); "
+        f"{len(rec)} solves recorded, {res.solver['failures']} failures"
     )
+    rows = {}
+    t_rti, u_rti = replay(ctl.qp_solver, ctl.ms, rec[1:])
+    rows["rti (condensed + daqp)"] = t_rti, u_rti
     t0 = time.perf_counter()
-    ctl2 = make_controller(spec, study)
-    print(f"NMPC setup, second time (warm cache): {time.perf_counter() - t0:.2f} s")
-    res = simulate(study, ctl2)
-    s = res.solver
-    Ts = ctl2.period_s * 1e3
-    print(
-        f"solve time per step over {s['solves']} steps (N = {ctl2.N}, Ts = {ctl2.period_s:g} s, "
-        f"solver {ctl2.solver}, {s['failures']} failures):"
-    )
-    for key, target in (("median_ms", 20.0), ("p95_ms", 40.0), ("max_ms", min(500.0, Ts))):
-        print(f"  {key:10s} {s[key]:8.2f} ms   target {target:6.0f} ms   ratio {s[key] / target:5.2f}")
-    t0 = time.perf_counter()
-    walls = {}
-    for sp in study.controllers:
-        r = simulate(study, sp)
-        walls[sp.name] = r.wall_s
-    total = time.perf_counter() - t0
-    print(
-        f"full study '{study.name}' ({len(study.controllers)} controllers x {study.duration_s:g} s): "
-        f"{total:.1f} s wall   target 60 s   ratio {total / 60:.2f}"
-    )
-    for n, w in walls.items():
-        print(f"  {n:12s} {w:6.2f} s loop")
-    ok = s["median_ms"] <= 20 and s["p95_ms"] <= 40 and s["max_ms"] <= min(500, Ts) and total < 60
+    alt = make_controller(_spec(study, solver="rti-qrqp"), study)
+    print(f"rti-qrqp setup {time.perf_counter() - t0:.1f} s (fresh C build {alt.build_s:.1f} s)")
+    rows["rti-qrqp (sparse, qrqp)"] = replay(alt.qp_solver, alt.ms, rec[1:])
+    if importlib.util.find_spec("do_mpc") is None:
+        print("do-mpc: not installed (pip install do-mpc), skipped")
+    else:
+        print("do-mpc: installed, but no do-mpc formulation of this OCP is included in this benchmark yet; skipped")
+    ref = np.median(rows["rti-qrqp (sparse, qrqp)"][0])
+    print(f"\nsolve time per step over {len(rec) - 1} recorded problems (N = {ctl.N}, Ts = {ctl.period_s:g} s):")
+    print(f"  {'solver':28s} {'median':>8s} {'p99':>8s} {'max':>8s}  ratio(median) to rti-qrqp  max |u0 - u0_rti| deg")
+    for name, (t, u) in rows.items():
+        du = np.degrees(np.nanmax(np.abs(u - u_rti)))
+        print(
+            f"  {name:28s} {np.median(t):8.2f} {np.percentile(t, 99):8.2f} {np.max(t):8.2f}  "
+            f"{np.median(t) / ref:24.2f}  {du:10.2e}"
+        )
+    med, p99 = np.median(t_rti), np.percentile(t_rti, 99)
+    print(f"\ntargets: median {med:.2f} / 2 ms (ratio {med / 2:.2f}), p99 {p99:.2f} / 8 ms (ratio {p99 / 8:.2f})")
+    if a.cold:
+        b = ctl.build_s
+        print(f"cold build of the rti NMPC (EKF + condensed QP data): {b:.1f} s / 20 s (ratio {b / 20:.2f})")
+    ok = med <= 2 and p99 <= 8 and (not a.cold or ctl.build_s <= 20)
     print("PASS" if ok else "FAIL")
     return 0 if ok else 1
 

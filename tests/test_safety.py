@@ -224,7 +224,8 @@ def test_concurrent_cold_builds_compile_each_artefact_once(tmp_path):
 def test_sigint_during_nmpc_run_exits_130_without_results(tmp_path):
     p = tmp_path / "n.toml"
     p.write_text(
-        PID_STUDY.format(name="n", duration=600.0).replace(
+        # long enough that the signal arrives inside the solve loop (a 600 s run takes ~2 s)
+        PID_STUDY.format(name="n", duration=6000.0).replace(
             'name = "pid-paper"\nconfig = "pid_paper"', 'name = "nmpc"\nconfig = "nmpc"'
         )
     )
