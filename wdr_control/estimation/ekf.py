@@ -1,12 +1,21 @@
-"""Extended Kalman filter for the WDR heading states, the current and a rudder offset.
+"""Extended Kalman filter for the WDR heading states, the current and yaw biases.
 
 Augmented state (SI, rad)::
 
-    z = [xr (10, REDUCED_NAMES), c_north (m/s), c_east (m/s), b_rudder (rad)]
+    z = [xr (10, REDUCED_NAMES), c_north (m/s), c_east (m/s), b_F (rad/s^2), b_G (rad/s^2)]
+
+``b_F``, ``b_G`` are yaw-acceleration biases of the float and the glider (any unmodelled yaw
+moment on either body: current on the glider, wrong drag, lift or inertia, a rudder offset;
+see :class:`~wdr_control.estimation.PredictionModel`).  With the current they are four
+integrating disturbances for the four measured channels that can hold a steady offset (two
+compasses, two GPS velocity components), so the filter's steady state has zero innovation
+and the controller that uses it is offset-free (the argument is in ``docs/nmpc.md``).  The
+disturbance states are bounded (projected onto ``|c| <= max_current_mps``,
+``|b_F| <= max_yaw_bias_float``, ``|b_G| <= max_yaw_bias_glider``).
 
 Prediction over one control period ``Ts`` uses the wave-averaged model with the plant's
 actuator (the rudder moves from its measured angle toward the command at the maximum
-rate); the current and the rudder offset are random walks.  Measurement update with
+rate); the current and the yaw biases are random walks.  Measurement update with
 ``y = [psi_F, psi_G, r_F, r_G, float_vn, float_ve]`` (compasses, gyros, float GPS
 velocity).  Discrete covariance propagation ``P+ = F P F' + Q Ts`` with ``F`` the exact
 Jacobian of the discretised model (CasADi, compiled to C).  The environment (waves, mean
@@ -27,23 +36,32 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..model import ENV_IX, ENV_NAMES
+from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
-from ..numerics.memo import memo
 from .prediction import RIX, PredictionModel, reduce_state
 
-NZ = 13
+NZ = 15
 IC = slice(10, 12)  # current (north, east) in z
-IB = 12  # rudder offset in z
+IB = slice(12, 14)  # yaw-acceleration biases (float, glider) in z
+IM = 14  # share of the current acting on the glider (0..1) in z
+_IE_SHARE = ENV_IX["current_on_glider"]
+
+
+def _with_share(env, share):
+    """The environment vector with the glider's current share replaced by ``share``."""
+    return ca.vertcat(env[:_IE_SHARE], share, env[_IE_SHARE + 1 :])
 
 
 @dataclass
 class Estimate:
-    """What a model-based controller needs: reduced state, current (north, east) m/s, rudder offset rad."""
+    """What a model-based controller needs: reduced state, current (north, east) m/s,
+    yaw-acceleration biases (float, glider) rad/s^2, rudder offset rad (0: not estimated)."""
 
     xr: np.ndarray
     current_ne: np.ndarray
-    rudder_bias: float
+    yaw_bias: np.ndarray
+    rudder_bias: float = 0.0
+    current_on_glider: float = 0.0
 
 
 @dataclass
@@ -61,7 +79,7 @@ class EKFSettings:
     q_velocity: float = 5e-3  # m/s/sqrt(s), u and v
     q_rate: float = 2e-3  # rad/s/sqrt(s), p, q, r_F, r_G
     q_current: float = 2e-3  # m/s/sqrt(s)
-    q_rudder_bias: float = 1e-3  # rad/sqrt(s)
+    q_yaw_bias: float = 2e-4  # rad/s^2/sqrt(s)
     heading_std_floor: float = math.radians(0.2)  # rad
     yaw_rate_std_floor: float = math.radians(0.1)  # rad/s
     gps_std_floor: float = 0.03  # m/s
@@ -69,39 +87,16 @@ class EKFSettings:
     yaw_rate_std: float = math.radians(0.2)  # rad/s, assumed gyro noise
     gps_velocity_std: float = 0.02  # m/s, assumed GPS velocity noise
     initial_current_std: float = 0.2  # m/s
-    initial_rudder_bias_std: float = math.radians(3.0)
-    estimate_rudder_bias: bool = True
-
-
-@memo(maxsize=8)
-def _ekf_functions(pred: PredictionModel, period_s: float, substeps: int, compile: bool):
-    """(predict, measurement) functions of the EKF, environment as an input (memoised per
-    prediction model: the filters of a sweep share them)."""
-    # one actuator sub-step as an SX function; the period is an MX chain of calls to it
-    # (small generated code), its Jacobian by AD through those calls
-    h = period_s / substeps
-    zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(ENV_NAMES))
-    xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], zs[IB], h, 1, es)
-    sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
-    z = ca.MX.sym("z", NZ)
-    d = ca.MX.sym("delta")
-    cmd = ca.MX.sym("cmd")
-    e = ca.MX.sym("env", len(ENV_NAMES))
-    zk, dk = z, d
-    for _ in range(substeps):
-        zk, dk = sub(zk, dk, cmd, e)
-    F = ca.jacobian(zk, z)
-    fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
-    zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(ENV_NAMES))
-    y = pred.h(zh[:10], dh + zh[IB], zh[IC], eh)
-    H = ca.jacobian(y, zh)
-    hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
-    predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
-    return predict, compile_function(hn) if compile else hn
+    initial_yaw_bias_std: float = 5e-3  # rad/s^2
+    q_current_share: float = 2e-3  # 1/sqrt(s), share of the current acting on the glider
+    initial_current_share_std: float = 0.3
+    max_current_mps: float = 2.0  # m/s, strongest ocean surface currents
+    max_yaw_bias_float: float = 0.1  # rad/s^2, see docs/nmpc.md
+    max_yaw_bias_glider: float = 0.1  # rad/s^2, see docs/nmpc.md
 
 
 class CurrentEKF:
-    """EKF on the prediction model augmented with the current and a rudder offset.
+    """EKF on the prediction model augmented with the current and the yaw biases.
 
     Call :meth:`reset` with the first measurement, then every control period
     :meth:`step(meas, cmd_prev)` (``cmd_prev``: rudder command sent at the previous sample, rad).
@@ -114,14 +109,33 @@ class CurrentEKF:
         settings: EKFSettings | None = None,
         substeps: int = 4,
         compile: bool = True,
-        env=None,
     ):
         self.pred = pred
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
-        self.env = np.asarray(pred.env_nominal if env is None else env, float)
-        self._predict, self._meas = _ekf_functions(pred, self.Ts, substeps, compile)
+        self.env = np.asarray(pred.env_nominal, float)
+        # one actuator sub-step as an SX function; the period is an MX chain of calls to it
+        # (small generated code), its Jacobian by AD through those calls
+        h = self.Ts / substeps
+        zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
+        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, zs[IC], 0.0, h, 1, _with_share(es, zs[IM]), zs[IB])
+        sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
+        z = ca.MX.sym("z", NZ)
+        d = ca.MX.sym("delta")
+        cmd = ca.MX.sym("cmd")
+        e = ca.MX.sym("env", len(self.env))
+        zk, dk = z, d
+        for _ in range(substeps):
+            zk, dk = sub(zk, dk, cmd, e)
+        F = ca.jacobian(zk, z)
+        fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
+        zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
+        y = pred.h(zh[:10], dh, zh[IC], _with_share(eh, zh[IM]))
+        H = ca.jacobian(y, zh)
+        hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
+        self._predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
+        self._meas = compile_function(hn) if compile else hn
         s = self.s
         sd = (
             [max(s.heading_std, s.heading_std_floor)] * 2
@@ -149,7 +163,9 @@ class CurrentEKF:
                 s.q_rate,
                 s.q_current,
                 s.q_current,
-                s.q_rudder_bias if s.estimate_rudder_bias else 0.0,
+                s.q_yaw_bias,
+                s.q_yaw_bias,
+                s.q_current_share,
             ]
         )
         return q
@@ -160,6 +176,7 @@ class CurrentEKF:
         z[RIX["psi_F"]], z[RIX["psi_G"]] = meas.psi_float, meas.psi_glider
         z[RIX["r_F"]], z[RIX["r_G"]] = meas.r_float, meas.r_glider
         z[RIX["u"]] = math.hypot(meas.float_vn, meas.float_ve)
+        z[IM] = self.pred.current_on_glider
         self.z = z
         p0 = np.array(
             [
@@ -175,7 +192,9 @@ class CurrentEKF:
                 0.01,
                 self.s.initial_current_std,
                 self.s.initial_current_std,
-                self.s.initial_rudder_bias_std if self.s.estimate_rudder_bias else 0.0,
+                self.s.initial_yaw_bias_std,
+                self.s.initial_yaw_bias_std,
+                self.s.initial_current_share_std,
             ]
         )
         self.P = np.diag(p0**2)
@@ -192,18 +211,39 @@ class CurrentEKF:
         I_KH = np.eye(NZ) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ self.R @ K.T  # Joseph form
         self.P = 0.5 * (self.P + self.P.T)
+        self._bound()
+
+    def _bound(self) -> None:
+        """Project the disturbance states onto their physical ranges (and a non-finite
+        estimate back to the last finite one)."""
+        s = self.s
+        c = self.z[IC]
+        speed = math.hypot(c[0], c[1])
+        if speed > s.max_current_mps:
+            self.z[IC] = c * (s.max_current_mps / speed)
+        lim = (s.max_yaw_bias_float, s.max_yaw_bias_glider)
+        self.z[IB] = np.clip(self.z[IB], [-lim[0], -lim[1]], lim)
+        self.z[IM] = min(1.0, max(0.0, self.z[IM]))
 
     def step(self, meas, cmd_prev: float) -> Estimate:
-        """Predict from the previous sample with the command sent then, update with ``meas``."""
+        """Predict from the previous sample with the command sent then, update with ``meas``.
+        A non-finite prediction or update restarts the filter from ``meas`` (keeping the
+        disturbance estimates)."""
+        z_old, P_old = self.z.copy(), self.P.copy()
         zn, F = self._predict(self.z, self._delta_prev, cmd_prev, self.env)
         F = np.array(F)
         self.z, self.P = np.array(zn).ravel(), F @ self.P @ F.T + self._Qd
-        self._update(meas)
+        if np.isfinite(self.z).all() and np.isfinite(self.P).all():
+            self._update(meas)
+        if not (np.isfinite(self.z).all() and np.isfinite(self.P).all()):
+            self.reset(meas)
+            self.z[10:] = z_old[10:] if np.isfinite(z_old[10:]).all() else 0.0
+            self.P[10:, 10:] = P_old[10:, 10:] if np.isfinite(P_old).all() else self.P[10:, 10:]
         self._delta_prev = meas.rudder
         return self.estimate()
 
     def estimate(self) -> Estimate:
-        return Estimate(self.z[:10].copy(), self.z[IC].copy(), float(self.z[IB]))
+        return Estimate(self.z[:10].copy(), self.z[IC].copy(), self.z[IB].copy(), 0.0, float(self.z[IM]))
 
 
 class OracleEstimator:
@@ -220,7 +260,7 @@ class OracleEstimator:
         env = np.asarray(meas.env, dtype=float)
         speed, direction = env[ENV_IX["current_speed_mps"]], env[ENV_IX["current_dir_rad"]]
         c = speed * np.array([math.cos(direction), math.sin(direction)])
-        return Estimate(reduce_state(meas.x_true), c, 0.0)
+        return Estimate(reduce_state(meas.x_true), c, np.zeros(2), 0.0, float(env[ENV_IX["current_on_glider"]]))
 
     def step(self, meas, cmd_prev: float) -> Estimate:
         self._est = self._from(meas)
@@ -236,12 +276,10 @@ def make_estimator(
     period_s: float,
     settings: EKFSettings | None = None,
     compile: bool = True,
-    env=None,
 ):
-    """``"ekf"`` -> :class:`CurrentEKF`, ``"oracle"`` -> :class:`OracleEstimator`.
-    ``env``: the environment (ENV_NAMES) the prediction assumes (default ``pred.env_nominal``)."""
+    """``"ekf"`` -> :class:`CurrentEKF`, ``"oracle"`` -> :class:`OracleEstimator`."""
     if kind == "ekf":
-        return CurrentEKF(pred, period_s, settings, compile=compile, env=env)
+        return CurrentEKF(pred, period_s, settings, compile=compile)
     if kind == "oracle":
         return OracleEstimator()
     raise ValueError(f"unknown estimator {kind!r} (expected 'ekf' or 'oracle')")
