@@ -65,3 +65,14 @@ def test_judge_requires_every_step():
     entry = {"target": "float", "float": {"steps": steps}, "solver": None}
     v = judge(entry, Criteria())
     assert not v["settling_time_s"] and not v["pass"]
+
+
+def test_overshoot_of_a_180_deg_step_is_measured_on_the_side_taken():
+    """A 180 deg step: the initial error wraps to -180 whichever way the robot turns; the
+    overshoot is measured against the side it approaches from."""
+    t = np.arange(0.0, 300.0, 0.1)
+    for turn in (+1, -1):
+        psi = turn * np.minimum(180.0 + 2.5, 1.5 * t)  # turns past 180 by 2.5 deg
+        psi = np.where(t > 150, turn * 180.0, psi)
+        m = heading_metrics(t, psi, np.full_like(t, 180.0))
+        assert abs(m["overshoot_deg"] - 2.5) < 1e-6, (turn, m)

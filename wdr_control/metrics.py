@@ -49,11 +49,15 @@ def heading_metrics(
         settling = None
     else:
         settling = float(t[outside[-1] + 1] - t_last)
-    # overshoot: error of the opposite sign to the initial error after the last change
+    # overshoot: error of the opposite sign to the side the heading approaches from, i.e.
+    # the error's sign once it is within 90 deg (a step of about 180 deg may be taken either
+    # way, and its initial error wraps to either sign)
     e_after = err[after]
     if len(e_after):
-        sign = np.sign(e_after[0]) if e_after[0] != 0 else 1.0
-        overshoot = float(max(0.0, np.max(-sign * e_after)))
+        committed = np.nonzero(np.abs(e_after) < 90.0)[0]
+        i0 = int(committed[0]) if len(committed) else 0
+        sign = np.sign(e_after[i0]) if e_after[i0] != 0 else 1.0
+        overshoot = float(max(0.0, np.max(-sign * e_after[i0:])))
     else:
         overshoot = 0.0
     tail = t >= t[-1] - tail_s
