@@ -120,3 +120,12 @@ def test_console_script_runs_from_any_folder(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "results" / "tiny" / "metrics.json").is_file()
+
+
+def test_readme_study_example_is_a_valid_study(tmp_path):
+    """The study file shown in the README loads as written."""
+    block = re.findall(r"```toml\n(.*?)```", README.read_text(), flags=re.S)[0]
+    p = tmp_path / "readme.toml"
+    p.write_text(block)
+    st = load_study(p)
+    assert [c.name for c in st.controllers] == ["pid-paper", "rudder-steps"]
