@@ -8,7 +8,8 @@
 2. Each solver replays the same recorded problems (same warm start, same parameters, same
    SQP iterations): the project's ``rti`` and the CasADi alternative ``rti-qrqp`` (the sparse
    multiple-shooting QP by ``qrqp``); do-mpc when it is installed (``pip install do-mpc``,
-   the optional ``bench`` extra) -- skipped otherwise.
+   the optional ``bench`` extra; ``benchmarks/dompc_ocp.py`` writes the same OCP for it, solved
+   as a full NLP by IPOPT, on every ``--dompc-every``-th problem) -- skipped otherwise.
 3. Prints median / p99 / max solve time (ms) of each, the ratio to ``rti-qrqp``, the largest
    difference of the first planned rudder to ``rti``, and the cold build time.
 
@@ -63,10 +64,33 @@ def replay(solver, ms, rec) -> tuple[np.ndarray, np.ndarray]:
     return np.array(times), np.array(first)
 
 
+def replay_dompc(ctl, rec, u_ref) -> tuple[np.ndarray, np.ndarray]:
+    """The same recorded problems solved by do-mpc (full NLP, IPOPT); its set-up time printed.
+    Returns solve times (ms), first planned rudder (rad) and ``u_ref`` (the project's first
+    rudder on the same problems, for the difference column)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import warnings
+
+    warnings.filterwarnings("ignore", category=UserWarning, module="do_mpc")  # optional do-mpc features
+    warnings.filterwarnings("ignore", category=FutureWarning)  # do-mpc's use of CasADi's numpy mode
+    from dompc_ocp import DoMpcOCP
+
+    t0 = time.perf_counter()
+    ocp = DoMpcOCP(ctl)
+    print(f"do-mpc setup {time.perf_counter() - t0:.1f} s; replaying {len(rec)} problems")
+    times, first = [], []
+    for _w0, p, _iters in rec:
+        t0 = time.perf_counter()
+        first.append(ocp.solve(p))
+        times.append((time.perf_counter() - t0) * 1e3)
+    return np.array(times), np.array(first), np.asarray(u_ref)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cold", action="store_true", help="time fresh builds in an empty cache folder")
     ap.add_argument("--study", default="default", help="study file or name (default: the shipped 'default')")
+    ap.add_argument("--dompc-every", type=int, default=10, help="replay every n-th problem with do-mpc (default 10)")
     a = ap.parse_args(argv)
     if a.cold:
         os.environ["WDR_CONTROL_CACHE"] = tempfile.mkdtemp(prefix="wdr-bench-")
@@ -83,20 +107,22 @@ def main(argv=None) -> int:
     )
     rows = {}
     t_rti, u_rti = replay(ctl.qp_solver, ctl.ms, rec[1:])
-    rows["rti (condensed + daqp)"] = t_rti, u_rti
+    rows["rti (condensed + daqp)"] = t_rti, u_rti, u_rti
     t0 = time.perf_counter()
     alt = make_controller(_spec(study, solver="rti-qrqp"), study)
     print(f"rti-qrqp setup {time.perf_counter() - t0:.1f} s (fresh C build {alt.build_s:.1f} s)")
-    rows["rti-qrqp (sparse, qrqp)"] = replay(alt.qp_solver, alt.ms, rec[1:])
+    rows["rti-qrqp (sparse, qrqp)"] = (*replay(alt.qp_solver, alt.ms, rec[1:]), u_rti)
     if importlib.util.find_spec("do_mpc") is None:
-        print("do-mpc: not installed (pip install do-mpc), skipped")
+        print('do-mpc: not installed (pip install ".[bench]"), skipped')
     else:
-        print("do-mpc: installed, but no do-mpc formulation of this OCP is included in this benchmark yet; skipped")
+        rows[f"do-mpc + IPOPT (every {a.dompc_every}th)"] = replay_dompc(
+            ctl, rec[1:][:: a.dompc_every], u_rti[:: a.dompc_every]
+        )
     ref = np.median(rows["rti-qrqp (sparse, qrqp)"][0])
     print(f"\nsolve time per step over {len(rec) - 1} recorded problems (N = {ctl.N}, Ts = {ctl.period_s:g} s):")
     print(f"  {'solver':28s} {'median':>8s} {'p99':>8s} {'max':>8s}  ratio(median) to rti-qrqp  max |u0 - u0_rti| deg")
-    for name, (t, u) in rows.items():
-        du = np.degrees(np.nanmax(np.abs(u - u_rti)))
+    for name, (t, u, u_ref) in rows.items():
+        du = np.degrees(np.nanmax(np.abs(u - u_ref)))
         print(
             f"  {name:28s} {np.median(t):8.2f} {np.percentile(t, 99):8.2f} {np.max(t):8.2f}  "
             f"{np.median(t) / ref:24.2f}  {du:10.2e}"
