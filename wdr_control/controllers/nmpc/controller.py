@@ -24,6 +24,12 @@
      a valid solve slower than ``max_solve_ms`` is a failure too (its plan is kept as
      the next warm start).
 
+  5. turn direction: when the error is large (> ``turn_check_deg``) and the heading has made
+     little headway over the last ``turn_window_s`` (a current or wave yaw moment that the
+     full rudder cannot overcome on this side: a weather-vaning barrier), the same problem
+     is solved turning the other way round from a cold start, and that direction is kept
+     (until the error is below ``turn_release_deg``) when its plan makes clearly more headway.
+
   The safe controller is the LQI (:class:`~wdr_control.controllers.lqi.LQI`) at the
   NMPC's period on the same design model, run every sample and kept bumpless
   (:meth:`~wdr_control.controllers.lqi.LQI.follow`).  ``KeyboardInterrupt`` (also as
@@ -35,6 +41,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections import deque
 
 import numpy as np
 
@@ -104,6 +111,16 @@ class NMPC(Controller):
         self.estimator_kind = r.string("estimator", "ekf", choices=ESTIMATORS)
         self.current_on_glider = r.number("current_on_glider", 0.5, min=0.0, max=1.0)
         self.use_compile = r.boolean("compile", True)
+        #: the other way round is tried when |error| > turn_check and the plan's headway is
+        #: below min(half the error, turn_min_progress) (rad), at most every turn_check_every_s
+        self.turn_check = math.radians(r.number("turn_check_deg", 30.0, nonnegative=True, max=180.0, unit="deg"))
+        self.turn_min_progress = math.radians(r.number("turn_min_progress_deg", 20.0, positive=True, unit="deg"))
+        self.turn_check_every_s = r.number("turn_check_every_s", 10.0, positive=True, unit="s")
+        #: the headway made over the last turn_window_s (s) decides (a start from rest needs
+        #: about 20 s to gather steering way)
+        self.turn_window_s = r.number("turn_window_s", 30.0, positive=True, unit="s")
+        #: a committed direction is kept until the error is below turn_release (rad)
+        self.turn_release = math.radians(r.number("turn_release_deg", 90.0, positive=True, max=180, unit="deg"))
         ekf = EKFSettings()
         er = r.table("ekf")
         if er is not None:
@@ -169,6 +186,11 @@ class NMPC(Controller):
         self._healthy_in_row = 0
         self._safe_active = False
         self._safe_samples = 0
+        self._turn = 0
+        self._turn_switches = 0
+        self._next_turn_check = 0
+        self._target = math.nan
+        self._psi_hist: deque[float] = deque(maxlen=max(2, round(self.turn_window_s / self.period_s) + 1))
         self.backup.reset()
 
     def _setpoints(self, est, meas: Measurement, setpoint: Setpoint | None) -> np.ndarray:
@@ -176,7 +198,47 @@ class NMPC(Controller):
         if setpoint is None:
             return np.full(self.N, psi_now)
         times = meas.t_s + self.period_s * np.arange(1, self.N + 1)
-        return psi_now + wrap_pi(setpoint.known(meas.t_s, times) - psi_now)
+        err = wrap_pi(setpoint.known(meas.t_s, times) - psi_now)
+        if self._turn:
+            # a committed turn direction: the long way round while it is within the hysteresis
+            long_way = float(err[0]) * self._turn < 0
+            if abs(float(err[0]) + (self._turn * 2 * math.pi if long_way else 0.0)) < self.turn_release:
+                self._turn = 0
+            elif long_way:
+                err = err + self._turn * 2 * math.pi
+        return psi_now + err
+
+    def _progress(self, w: np.ndarray, x0: np.ndarray, sp: np.ndarray) -> float:
+        """Heading change (rad) toward the set point over the plan ``w``'s horizon."""
+        psi = w[self.ms.ix][:, self._ipsi]
+        return float((psi[-1] - x0[self._ipsi]) * math.copysign(1.0, sp[-1] - x0[self._ipsi]))
+
+    def _other_way(self, w, est, meas, sp, p_args) -> tuple[np.ndarray | None, np.ndarray]:
+        """When the plan makes little headway on a large error (a current or wave yaw moment
+        that the full rudder cannot overcome on this side: a weather-vaning barrier), solve the
+        same problem turning the other way round from a cold start; keep it (and commit to that
+        direction) when it makes clearly more headway."""
+        e0 = float(sp[0] - est.xr[self._ipsi])
+        if w is None or abs(e0) < self.turn_check or self._k < self._next_turn_check:
+            return w, sp
+        hist = self._psi_hist
+        if len(hist) < hist.maxlen:  # judged on the headway actually made lately
+            return w, sp
+        rate = (hist[-1] - hist[0]) / ((len(hist) - 1) * self.period_s)
+        done = min(self._progress(w, est.xr, sp), rate * math.copysign(1.0, e0) * self.N * self.period_s)
+        if done >= min(0.5 * abs(e0), self.turn_min_progress):
+            return w, sp
+        self._next_turn_check = self._k + round(self.turn_check_every_s / self.period_s)
+        s = -math.copysign(1.0, e0)
+        sp_alt = sp + s * 2 * math.pi
+        p_alt = self.ms.params(*p_args, sp_alt, self._env)
+        w_alt, _ = self._solve(self._cold_start(p_alt), p_alt, self.initial_iterations, meas.rudder)
+        if w_alt is None or self._progress(w_alt, est.xr, sp_alt) < done + self.turn_min_progress:
+            return w, sp
+        self._turn = int(s)
+        self._turn_switches += 1
+        hist.clear()
+        return w_alt, sp_alt
 
     def _cold_start(self, p: np.ndarray) -> np.ndarray:
         """Roll-out of the safe controller's feedback law on the prediction model."""
@@ -232,9 +294,15 @@ class NMPC(Controller):
         else:
             est = self.estimator.step(meas, self._cmd_prev)
         safe_cmd = self.backup.step(meas, setpoint)
+        target = float(setpoint.at(meas.t_s)) if setpoint is not None else math.nan
+        if target != self._target:  # a new set point: its turn is judged afresh
+            self._target, self._turn = target, 0
+            self._psi_hist.clear()
         sp = self._setpoints(est, meas, setpoint)
+        self._psi_hist.append(float(est.xr[self._ipsi]))
         self._env[self._ie_share] = est.current_on_glider
-        p = self.ms.params(est.xr, meas.rudder, est.current_ne, est.rudder_bias, est.yaw_bias, sp, self._env)
+        p_args = (est.xr, meas.rudder, est.current_ne, est.rudder_bias, est.yaw_bias)
+        p = self.ms.params(*p_args, sp, self._env)
         t0 = time.perf_counter()
         cold = self._w is None or not np.isfinite(p).all()
         w0 = self._cold_start(p) if cold else self.ms.shift(self._w)
@@ -243,6 +311,8 @@ class NMPC(Controller):
             self._retries += 1
             self._retry_reasons[why] = self._retry_reasons.get(why, 0) + 1
             w, why = self._solve(self._cold_start(p), p, self.initial_iterations, meas.rudder)
+        if w is not None:
+            w, sp = self._other_way(w, est, meas, sp, p_args)
         ms = (time.perf_counter() - t0) * 1e3
         if not self._first:
             self._solve_ms.append(ms)
@@ -291,6 +361,7 @@ class NMPC(Controller):
             "solves": len(self._solve_ms),
             "failures": self._failures,
             "cold_restarts": self._retries,
+            "turn_switches": self._turn_switches,
             "safe_controller_samples": self._safe_samples,
             "build_s": float(self.build_s),
             "setup_s": float(self.setup_s),
