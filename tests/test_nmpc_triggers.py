@@ -56,3 +56,48 @@ def test_trigger_scenario_keeps_control_and_settles(base, name):
     c = res.columns
     for m in step_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"], res.change_times, 0.0):
         assert m["settling_time_s"] is not None and m["settling_time_s"] <= 90.0, (name, m)
+
+
+BARRIER = """
+name = "barrier"
+duration_s = 300.0
+[waves]
+height_m = 0.298
+length_m = 21.8
+direction_deg = 23.1
+[current]
+speed_mps = 0.287
+direction_deg = 41.5
+acts_on = "float"
+[setpoint]
+heading_deg = 180.0
+[sensors]
+heading_std_deg = 1.27
+yaw_rate_std_deg_s = 0.10
+gps_velocity_std_mps = 0.045
+seed = 8329
+[plant.scale]
+"hydro.float.surge_quadratic_nsspmm" = 1.16
+"rudder.lift_slope_per_rad" = 0.79
+"vehicle.yaw_inertia_float_kgm2" = 1.19
+[[controllers]]
+name = "lqi"
+config = "lqi"
+[[controllers]]
+name = "nmpc"
+config = "nmpc"
+"""
+
+
+def test_weather_vaning_barrier_is_passed_the_other_way_round(tmp_path):
+    """Scenario 83 of the robustness sweep: a 0.29 m/s current on the float makes a band of
+    headings that full rudder cannot cross the short way to 180 deg (the LQI stalls in it and
+    loses control); the NMPC's turn rule goes round the other way and keeps control.  The
+    vehicle differs from the controllers' model (drag x1.16, rudder lift x0.79, yaw inertia
+    x1.19) and the compass is noisier than the README's; no controller has preview."""
+    p = tmp_path / "barrier.toml"
+    p.write_text(BARRIER)
+    st = load_study(p)
+    lqi, nmpc = (simulate(st, spec) for spec in st.controllers)
+    assert result_lost_control(lqi, st.criteria)
+    assert not result_lost_control(nmpc, st.criteria), nmpc.messages
