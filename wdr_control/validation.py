@@ -150,8 +150,8 @@ def run_validation(log=print) -> Validation:
     """Run the paper's Sec. 4 cases (the shipped ``studies/paper_*.toml``) and compare."""
     log("validating against Li et al. (2019), Sec. 4 ...")
     lon, lon_res, lon_st = longitudinal(shipped_file("studies", "paper_longitudinal"))
-    ste, ste_res, ste_st = steering(shipped_file("studies", "paper_steering"))
-    pid_m, pid_x, pid_res, pid_st = pid(shipped_file("studies", "paper_pid"))
+    ste, ste_res, _ = steering(shipped_file("studies", "paper_steering"))
+    pid_m, pid_x, pid_res, _ = pid(shipped_file("studies", "paper_pid"))
     T_e = lon["encounter_period_s"]
     checks = [
         _band("longitudinal.mean_speed_float_mps", "0.3", lon["mean_speed_float_mps"], 0.27, 0.33, "0.30 +- 0.03"),

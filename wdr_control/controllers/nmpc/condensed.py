@@ -89,8 +89,7 @@ def condensed_qp_function(ms: MultipleShooting, levenberg: float) -> ca.Function
     w0 = ca.MX(ms.nw, 1)
     w0[ix.tolist()] = s_all
     res = ms.residuals
-    jr_fn = ca.Function("nmpc_jr", [w, p], [ca.jacobian(res, w)])
-    Jr = ca.sparsify(jr_fn(np.zeros(ms.nw), np.zeros(ms.npar)))  # constant: residuals linear in w
+    Jr = ms.residual_jacobian()
     r0 = ca.substitute(res, w, w + w0)
     J = ca.mtimes(Jr, M)
     H = ca.mtimes(J.T, J) + levenberg * ca.DM.eye(N)

@@ -35,8 +35,7 @@ class RTISolver:
         self.ms = ms
         w, p, resv = ms.w, ms.p, ms.residuals
         gval, Jg = ms.linearised_constraints()
-        jr_fn = ca.Function("nmpc_jr", [w, p], [ca.jacobian(resv, w)])
-        Jr_num = ca.sparsify(jr_fn(np.zeros(ms.nw), np.zeros(ms.npar)))
+        Jr_num = ms.residual_jacobian()
         self.H = ca.sparsify(ca.mtimes(Jr_num.T, Jr_num) + levenberg * ca.DM.eye(ms.nw))
         gr = ca.mtimes(Jr_num.T, resv)
         cost = 0.5 * ca.sumsqr(resv)

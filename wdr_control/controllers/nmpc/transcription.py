@@ -135,6 +135,12 @@ class MultipleShooting:
         gval = ca.vertcat(self.X[:, 0] - self.x_hat, ca.vec(self.X[:, 1:] - Xn), self.D - self.Dprev)
         return gval, Jg
 
+    def residual_jacobian(self) -> ca.DM:
+        """The Jacobian of the residuals with respect to ``w`` (sparse, constant: the residuals
+        are linear in the decision vector), for the Gauss-Newton Hessian of both RTI solvers."""
+        jr_fn = ca.Function("nmpc_jr", [self.w, self.p], [ca.jacobian(self.residuals, self.w)])
+        return ca.sparsify(jr_fn(np.zeros(self.nw), np.zeros(self.npar)))
+
     def params(self, xr, d_meas: float, current_ne, bias: float, yaw_bias, sp, env=None) -> np.ndarray:
         """Numeric parameter vector ``p`` (``env`` defaults to the prediction's ``env_nominal``)."""
         env = self.pred.env_nominal if env is None else env
