@@ -76,3 +76,18 @@ def test_overshoot_of_a_180_deg_step_is_measured_on_the_side_taken():
         psi = np.where(t > 150, turn * 180.0, psi)
         m = heading_metrics(t, psi, np.full_like(t, 180.0))
         assert abs(m["overshoot_deg"] - 2.5) < 1e-6, (turn, m)
+
+
+def test_a_turn_the_long_way_round_is_no_overshoot_but_passing_the_set_point_is():
+    """A 90 deg step turned the long way round (0 -> -270 deg): the heading approaches 90 deg
+    from below-as-unwrapped, never passes it, and has no overshoot; the same turn ending 4 deg
+    past the set point has 4 deg.  An overshoot above 90 deg on the short way is counted in
+    full (it is not taken for the long way round)."""
+    t = np.arange(0.0, 400.0, 0.1)
+    sp = np.full_like(t, 90.0)
+    long_way = -np.minimum(270.0, 1.5 * t)
+    assert heading_metrics(t, long_way, sp)["overshoot_deg"] == 0.0
+    past = np.where(t < 190.0, -np.minimum(274.0, 1.5 * t), -270.0)
+    assert abs(heading_metrics(t, past, sp)["overshoot_deg"] - 4.0) < 1e-6
+    big = np.where(t < 150.0, np.minimum(200.0, 2.0 * t), 90.0)  # 110 deg past, then back
+    assert abs(heading_metrics(t, big, sp)["overshoot_deg"] - 110.0) < 1e-6

@@ -49,17 +49,17 @@ def heading_metrics(
         settling = None
     else:
         settling = float(t[outside[-1] + 1] - t_last)
-    # overshoot: error of the opposite sign to the side the heading approaches from, i.e.
-    # the error's sign once it is within 90 deg (a step of about 180 deg may be taken either
-    # way, and its initial error wraps to either sign)
-    e_after = err[after]
-    if len(e_after):
-        committed = np.nonzero(np.abs(e_after) < 90.0)[0]
-        i0 = int(committed[0]) if len(committed) else 0
-        sign = np.sign(e_after[i0]) if e_after[i0] != 0 else 1.0
-        overshoot = float(max(0.0, np.max(-sign * e_after[i0:])))
-    else:
-        overshoot = 0.0
+    # overshoot: how far the heading went past the set point it ends at, on the unwrapped
+    # heading: the error to the copy of the last set point nearest the final heading, with the
+    # sign it has at the change (a turn the long way round, or a step of about 180 deg taken
+    # either way, approaches from that side and has no overshoot until it passes the set point)
+    overshoot = 0.0
+    if np.any(after):
+        psi_u = np.degrees(np.unwrap(np.radians(np.asarray(psi_deg, float)[after])))
+        target = psi_u[-1] + float(wrap_deg(np.asarray(setpoint_deg, float)[after][-1] - psi_u[-1]))
+        e_u = target - psi_u
+        sign = np.sign(e_u[0]) if e_u[0] != 0 else 1.0
+        overshoot = float(max(0.0, np.max(-sign * e_u)))
     tail = t >= t[-1] - tail_s
     return {
         "iae_deg_s": iae,
