@@ -221,6 +221,13 @@ def test_concurrent_cold_builds_compile_each_artefact_once(tmp_path):
 
 
 # ---------------------------------------------------------------- 3. interrupts and faults
+def _sigint_default() -> None:
+    """A child that can be interrupted even when this test process ignores SIGINT (a job
+    started in the background by a non-interactive shell inherits SIG_IGN, and Python then
+    installs no KeyboardInterrupt handler)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_sigint_during_nmpc_run_exits_130_without_results(tmp_path):
     p = tmp_path / "n.toml"
     p.write_text(
@@ -237,6 +244,7 @@ def test_sigint_during_nmpc_run_exits_130_without_results(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        preexec_fn=_sigint_default,
     )
     t0 = time.time()
     line = ""
@@ -247,7 +255,7 @@ def test_sigint_during_nmpc_run_exits_130_without_results(tmp_path):
     time.sleep(1.5)  # inside the solve loop
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (proc.returncode, out[-2000:], err[-4000:])
     assert "Traceback" not in err
     assert not (tmp_path / "results").exists()
 
@@ -395,6 +403,7 @@ def test_a_lost_interrupt_still_stops_the_run(tmp_path):
     st = load_study(p)
     old = signal.getsignal(signal.SIGINT)
     try:
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
         interrupts.install()
         try:
             os.kill(os.getpid(), signal.SIGINT)
@@ -406,3 +415,39 @@ def test_a_lost_interrupt_still_stops_the_run(tmp_path):
         simulate(st, st.controllers[0])  # the request is consumed: the next run is not stopped
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+def test_an_error_raised_by_an_interrupt_exits_130(tmp_path, capsys):
+    """CasADi reports a Ctrl-C inside a compiled call as a RuntimeError; with the interrupt
+    recorded by the command line's handler that error is an interrupt: exit 130, one line, no
+    results folder, no traceback."""
+    import wdr_control.interrupts as interrupts
+
+    (tmp_path / "ctrlc.py").write_text(
+        textwrap.dedent("""
+        import os, signal, time
+        from wdr_control.controllers import Controller
+        class CtrlC(Controller):
+            period_s = 0.5
+            def step(self, meas, setpoint):
+                if meas.t_s >= 2.0:
+                    try:
+                        os.kill(os.getpid(), signal.SIGINT)
+                        time.sleep(0.1)
+                    except KeyboardInterrupt:
+                        raise RuntimeError("Error in Function::call: KeyboardInterrupt") from None
+                return 0.0
+    """)
+    )
+    p = _study(tmp_path, extra='[[controllers]]\nname = "c"\ntype = "python"\nclass = "ctrlc:CtrlC"\n')
+    out = tmp_path / "o"
+    old = signal.getsignal(signal.SIGINT)
+    try:
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+        rc = main(["run", str(p), "--out", str(out), "--no-plots"])
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert rc == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == "wdr-control: interrupted"
+    assert not out.exists()
+    assert not interrupts.take()  # reported, so consumed: a later run in this process goes on

@@ -7,7 +7,9 @@ interrupt test saw that about once in 15-40 attempts (SIGINT at a random moment 
 run, exit 0 instead of 130); where it was lost is not pinned down.  :func:`install` (called
 by the command line) replaces the SIGINT handler by one that also records the request, and
 :func:`check`, called by the simulation loop after every controller sample, raises
-``KeyboardInterrupt`` when one was recorded, whatever happened to the first one.
+``KeyboardInterrupt`` when one was recorded, whatever happened to the first one.  An error
+that escapes while an interrupt is recorded (CasADi reports a Ctrl-C inside a compiled call
+as a ``RuntimeError``) is an interrupt too: the command line exits 130 (:func:`take`).
 """
 
 from __future__ import annotations
@@ -29,6 +31,14 @@ def install() -> None:
     _requested = False
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _handler)
+
+
+def take() -> bool:
+    """True if Ctrl-C was pressed since :func:`install` and not yet raised by :func:`check`;
+    the request is consumed (the command line has reported the interrupt)."""
+    global _requested
+    was, _requested = _requested, False
+    return was
 
 
 def check() -> None:

@@ -34,9 +34,15 @@ def main(argv: list[str] | None = None) -> int:
     interrupts.install()
     try:
         return int(args.func(args) or 0)
-    except (ConfigError, OutputError, SimulationError) as exc:
-        print(f"wdr-control: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
+        interrupts.take()
         print("wdr-control: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:
+        if interrupts.take():  # an error raised by the interrupt (e.g. CasADi's RuntimeError)
+            print("wdr-control: interrupted", file=sys.stderr)
+            return 130
+        if isinstance(exc, (ConfigError, OutputError, SimulationError)):
+            print(f"wdr-control: error: {exc}", file=sys.stderr)
+            return 2
+        raise
