@@ -149,6 +149,22 @@ def test_scenarios_depend_only_on_seed_and_index(sweep_file):
     assert all(0 <= v["sensors.seed"] <= 1000 and isinstance(v["sensors.seed"], int) for v in a)
 
 
+def test_another_seed_draws_fresh_scenarios_from_the_same_ranges(sweep_file):
+    """``--seed N`` (SweepSpec.with_seed): new draws, the same grid and ranges, its own name
+    (results folder) and fingerprint (a resume never mixes the two sets)."""
+    spec = load_sweep(sweep_file)
+    other = spec.with_seed(spec.seed + 6)
+    assert other.name == f"{spec.name}-seed{spec.seed + 6}" and other.n_scenarios == spec.n_scenarios
+    assert other.fingerprint() != spec.fingerprint()
+    a = [scenario_values(spec, i) for i in range(spec.n_scenarios)]
+    b = [scenario_values(other, i) for i in range(spec.n_scenarios)]
+    assert [v["setpoint.heading_deg"] for v in a] == [v["setpoint.heading_deg"] for v in b]
+    assert all(x["waves.height_m"] != y["waves.height_m"] for x, y in zip(a, b))
+    for key, v in ((v.key, v) for v in spec.vary if v.kind == "uniform"):
+        low, high = v.args
+        assert all(low <= s[key] <= high for s in b), key
+
+
 def test_worker_returns_only_scalars(reference):
     rows = run_case(reference / "cases" / "0.toml")
     assert len(rows) == 2

@@ -30,7 +30,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--workers",
         metavar="N",
-        type=int,
+        type=_int_at_least(1),
         help=f"worker processes (default: the number of cores, here {default_workers()}); 1 runs in this process",
     )
     p.add_argument(
@@ -45,16 +45,39 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--resume", action="store_true", help="keep the rows in DIR/runs.csv and run only the missing scenarios"
     )
+    p.add_argument(
+        "--seed",
+        metavar="N",
+        type=_int_at_least(0),
+        help="draw the scenarios with seed N instead of the file's: a fresh set from the same distributions, "
+        "e.g. to check a design on scenarios it was not tuned on (default results folder: "
+        "results/<sweep name>-seed<N>/)",
+    )
     p.add_argument("--json", action="store_true", help="print summary.json alone on stdout (progress on stderr)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=cmd_sweep)
 
 
+def _int_at_least(low: int):
+    """An argparse type: an integer >= ``low`` (a usage error, exit 2, otherwise)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+        return value
+
+    return parse
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
-    if args.workers is not None and args.workers < 1:
-        raise argparse.ArgumentTypeError("--workers must be >= 1")
     spec = load_sweep(find_sweep(args.sweep))
+    if args.seed is not None:
+        spec = spec.with_seed(args.seed)
     if args.scheduler and args.engine != "dask":
         args.engine = "dask"
     log = logger(args.json)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +63,11 @@ class SweepSpec:
     @property
     def n_scenarios(self) -> int:
         return self.n_grid * self.samples
+
+    def with_seed(self, seed: int) -> SweepSpec:
+        """The same sweep drawn with another seed (a fresh set of scenarios from the same
+        distributions), named ``<name>-seed<seed>``."""
+        return replace(self, seed=int(seed), name=f"{self.name}-seed{int(seed)}", raw={**self.raw, "seed": int(seed)})
 
     def fingerprint(self) -> str:
         """Hash of what decides the scenarios and their judgement (for ``--resume``)."""
