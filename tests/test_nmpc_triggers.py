@@ -263,3 +263,96 @@ def test_a_mid_run_half_turn_is_decided_at_the_change(tmp_path):
     assert reversals_after_change(now) == 0
     assert reversals_after_change(late) >= 1
     assert result_metrics(now)["float"]["iae_deg_s"] < result_metrics(late)["float"]["iae_deg_s"]
+
+
+def _stall_study(waves, current, heading_deg, sensors, scale):
+    """A held-out sweep scenario (seed 7 of the robustness sweep) as a study text: the NMPC
+    and the NMPC without the stall rules (``turn_stall_deg = 0`` turns them off)."""
+    h, lam, wd = waves
+    c, cd, on = current
+    hs, rs, gs, seed = sensors
+    drag, lift, inertia = scale
+    return f"""
+name = "stall"
+duration_s = 300.0
+[waves]
+height_m = {h}
+length_m = {lam}
+direction_deg = {wd}
+[current]
+speed_mps = {c}
+direction_deg = {cd}
+acts_on = "{on}"
+[setpoint]
+heading_deg = {heading_deg}
+[sensors]
+heading_std_deg = {hs}
+yaw_rate_std_deg_s = {rs}
+gps_velocity_std_mps = {gs}
+seed = {seed}
+[plant.scale]
+"hydro.float.surge_quadratic_nsspmm" = {drag}
+"rudder.lift_slope_per_rad" = {lift}
+"vehicle.yaw_inertia_float_kgm2" = {inertia}
+[[controllers]]
+name = "nmpc"
+config = "nmpc"
+[[controllers]]
+name = "nmpc-no-stall-rules"
+config = "nmpc"
+turn_stall_deg = 0.0
+"""
+
+
+def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
+    """Held-out scenario 92 (small waves, H 0.12 m; 0.23 m/s current on the float; 180 deg):
+    with full positive rudder the float stalls near 100 deg for good.  The full-rudder
+    roll-out with the *negative* rudder arrives the same way round, by first swinging away to
+    about 30 deg and then back past the start (the current carries the float round).  The
+    NMPC's 40 s plan cannot see that; the stall rule flies the roll-out's rudder and keeps
+    control.  Without the rule the NMPC loses control."""
+    p = tmp_path / "detour.toml"
+    p.write_text(
+        _stall_study(
+            (0.11785457867813848, 19.973162631990018, 53.79940403364327),
+            (0.2283320262630113, 297.6382706029223, "float"),
+            180.0,
+            (0.214110004235808, 0.5658922510234372, 0.03208728277323086, 942864),
+            (0.9804826216290744, 0.8391038187292489, 1.1379875079050477),
+        )
+    )
+    st = load_study(p)
+    ruled, plain = (simulate(st, spec) for spec in st.controllers)
+    assert result_lost_control(plain, st.criteria)
+    assert plain.solver["detours"] == 0
+    assert not result_lost_control(ruled, st.criteria), ruled.messages
+    assert ruled.solver["detours"] >= 1
+    m = result_metrics(ruled)["float"]
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 200.0
+    assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
+
+
+def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
+    """Held-out scenario 55 (0.27 m/s current on the float, 90 deg, plant unlike the model):
+    the prediction model says the short way arrives in about 120 s, but the true plant creeps
+    (about 1 deg per 10 s) and the prediction recedes.  After two stalled checks the NMPC
+    tries the long way round once and settles; without the rule it loses control."""
+    p = tmp_path / "other_way.toml"
+    p.write_text(
+        _stall_study(
+            (0.18367229819293657, 14.399549943011834, 156.4679261471253),
+            (0.2659391160156452, 195.02869444347348, "float"),
+            90.0,
+            (1.3241904153298223, 0.2707934660617037, 0.03808575096432297, 797186),
+            (1.0632226649325003, 1.099508671929239, 1.0430189257843572),
+        )
+    )
+    st = load_study(p)
+    ruled, plain = (simulate(st, spec) for spec in st.controllers)
+    assert result_lost_control(plain, st.criteria)
+    assert not result_lost_control(ruled, st.criteria), ruled.messages
+    assert ruled.solver["turn_switches"] >= 1
+    m = result_metrics(ruled)["float"]
+    assert m["settling_time_s"] is not None
+    assert m["overshoot_deg"] <= st.criteria.overshoot_deg  # the long way round is no overshoot
+    assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg

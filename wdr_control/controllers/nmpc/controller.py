@@ -34,6 +34,11 @@
      (within ``turn_check_deg``) more than ``turn_margin_s`` earlier than the way the plan
      turns now (or the present way does not arrive at all: a weather-vaning barrier), the
      NMPC commits to the other way (cold start) until the error is below ``turn_release_deg``.
+     A turn whose |error| fell by less than ``turn_stall_deg`` since the previous check is
+     stalled: if the roll-out with the rudder side in use does not arrive and the other
+     side's does (the same way round, by a detour), that roll-out is flown (full rudder, no
+     plan) until a check says it no longer arrives; after two stalled checks in a row the
+     other way round is tried once per set point.
 
   The safe controller is the LQI (:class:`~wdr_control.controllers.lqi.LQI`) at the
   NMPC's period on the same design model, run every sample and kept bumpless
@@ -88,7 +93,8 @@ class NMPC(Controller):
       row), limit_tolerance_rad, estimator ("ekf" | "oracle"), current_on_glider (0..1: the
       prior share of the current on the glider; the EKF estimates it), compile (true),
       turn_check_deg, turn_check_every_s (s), turn_lookahead_s (s), turn_margin_s (s),
-      turn_release_deg, wrap_hysteresis_deg (the way round, see above), and the EKF settings
+      turn_release_deg, wrap_hysteresis_deg (the way round, see above), turn_stall_deg
+      (stalled turns, see above; 0: off), and the EKF settings
       in an ``[ekf]`` table (see EKFSettings).
     """
 
@@ -130,6 +136,11 @@ class NMPC(Controller):
         #: near +-180 deg of error the way round of the previous sample is kept while the error
         #: that way is below 180 deg + wrap_hysteresis (rad): heading noise does not flip the turn
         self.wrap_hysteresis = math.radians(r.number("wrap_hysteresis_deg", 30.0, nonnegative=True, max=90, unit="deg"))
+        #: a turn whose |error| fell by less than turn_stall (rad) since the previous check is
+        #: stalled: a roll-out with the other rudder side that arrives this way round is then
+        #: flown (a detour), and after two stalled checks the other way round is tried once
+        #: (0 turns both stall rules off)
+        self.turn_stall = math.radians(r.number("turn_stall_deg", 2.0, nonnegative=True, max=90, unit="deg"))
         ekf = EKFSettings()
         er = r.table("ekf")
         if er is not None:
@@ -202,6 +213,11 @@ class NMPC(Controller):
         self._turn_switches = 0
         self._next_turn_check = 0
         self._target = math.nan
+        self._detour = 0  # rudder side (+-1) of a detour being flown, 0: none
+        self._detours = 0
+        self._check_err = math.inf  # |error| (rad) at the previous turn check
+        self._stalled_checks = 0  # turn checks in a row at which the turn was stalled
+        self._stall_switched = False  # the way round was changed for a stall (once per set point)
         self.backup.reset()
 
     def _setpoints(self, est, meas: Measurement, setpoint: Setpoint | None) -> np.ndarray:
@@ -226,12 +242,16 @@ class NMPC(Controller):
         return psi_now + err
 
     def _turn_check(self, est, meas: Measurement, sp: np.ndarray) -> bool:
-        """Choose the way round (step 5 of the safe solve loop); True when it changed."""
+        """Choose the way round and whether to fly a detour (step 5 of the safe solve loop);
+        True when the way round changed."""
         e0 = float(sp[0] - est.xr[self._ipsi])
-        if abs(e0) < self.turn_check or self._k < self._next_turn_check:
+        if abs(e0) < self.turn_check:
+            self._detour, self._check_err, self._stalled_checks = 0, math.inf, 0
+            return False
+        if self._k < self._next_turn_check:
             return False
         self._next_turn_check = self._k + round(self.turn_check_every_s / self.period_s)
-        arrive = self.turn.arrivals(
+        ro = self.turn.rollouts(
             est.xr,
             meas.rudder,
             float(sp[0]),
@@ -241,12 +261,31 @@ class NMPC(Controller):
             self._env,
             1.0 + est.rudder_gain_error,
         )
+        stalled = self.turn_stall > 0 and self._check_err - abs(e0) < self.turn_stall
+        self._stalled_checks = self._stalled_checks + 1 if stalled else 0
+        self._check_err = abs(e0)
+        arrive = self.turn.by_way(ro)
         way = 1 if e0 > 0 else -1
-        if not arrive[-way] + self.turn_margin_s < arrive[way]:
-            return False
-        self._turn = -way
-        self._turn_switches += 1
-        return True
+        # the other way round when it arrives sooner by the margin, or (once per set point) when
+        # this way has stalled at two checks in a row although the prediction says it arrives:
+        # the prediction model is wrong about this way, so the other is tried
+        retry = self._stalled_checks >= 2 and not self._stall_switched and math.isfinite(arrive[-way])
+        if arrive[-way] + self.turn_margin_s < arrive[way] or retry:
+            self._turn, self._detour = -way, 0
+            self._stall_switched = self._stall_switched or retry
+            self._check_err, self._stalled_checks = math.inf, 0
+            self._turn_switches += 1
+            return True
+        # a stalled turn: the rudder side in use does not arrive, the other side does, this way
+        # round (first away from the set point, then back past the start): fly that roll-out
+        side = self._detour or (1 if self._cmd_prev > 0 else -1)
+        if self._detour:
+            if not math.isfinite(ro[side][0]):
+                self._detour = 0
+        elif stalled and not math.isfinite(ro[side][0]) and math.isfinite(ro[-side][0]) and ro[-side][1] == way:
+            self._detour = -side
+            self._detours += 1
+        return False
 
     def _cold_start(self, p: np.ndarray) -> np.ndarray:
         """Roll-out of the safe controller's feedback law on the prediction model."""
@@ -306,6 +345,7 @@ class NMPC(Controller):
         if target != self._target:  # a new set point: its turn is judged afresh
             ambiguous = abs(wrap_pi(target - est.xr[self._ipsi])) > math.pi - self.wrap_hysteresis
             self._target, self._turn, self._way = target, 0, 0
+            self._detour, self._check_err, self._stalled_checks, self._stall_switched = 0, math.inf, 0, False
             # the first check waits turn_check_every_s for a first current estimate, except for
             # a near-half turn once the estimator has run: which way round is then decided now
             wait = 0 if (ambiguous and not self._first) else round(self.turn_check_every_s / self.period_s)
@@ -327,6 +367,15 @@ class NMPC(Controller):
             est.rudder_gain_error,
             est.float_yaw_error,
         )
+        if self._detour:  # flying a detour: full rudder to its side, no plan (cold start after)
+            self._w = None
+            cmd = self._detour * self.P.rudder_max
+            self.backup.follow(meas, cmd)
+            self._first = False
+            self._cmd_prev = cmd
+            self._k += 1
+            self._log = {**self._estimate_log(est), "solve_ms": math.nan, "safe_controller": 0.0, "detour": 1.0}
+            return cmd
         cold = self._w is None or turned or not np.isfinite(p).all()
         w0 = self._cold_start(p) if cold else self.ms.shift(self._w)
         w, why = self._solve(w0, p, self.initial_iterations if cold else self.sqp_iterations, meas.rudder)
@@ -362,6 +411,17 @@ class NMPC(Controller):
         self._cmd_prev = cmd
         self._k += 1
         self._log = {
+            **self._estimate_log(est),
+            "solve_ms": ms,
+            "safe_controller": 1.0 if use_safe else 0.0,
+            "detour": 0.0,
+        }
+        return cmd
+
+    @staticmethod
+    def _estimate_log(est) -> dict[str, float]:
+        """The estimator's disturbance estimates as CSV columns (SI units)."""
+        return {
             "current_north_est_mps": float(est.current_ne[0]),
             "current_east_est_mps": float(est.current_ne[1]),
             "yaw_bias_float_est_rads2": float(est.yaw_bias[0]),
@@ -369,10 +429,7 @@ class NMPC(Controller):
             "current_on_glider_est": float(est.current_on_glider),
             "rudder_gain_error_est": float(est.rudder_gain_error),
             "float_yaw_error_est": float(est.float_yaw_error),
-            "solve_ms": ms,
-            "safe_controller": 1.0 if use_safe else 0.0,
         }
-        return cmd
 
     def stats(self) -> dict:
         s = np.array(self._solve_ms) if self._solve_ms else np.array([np.nan])
@@ -385,6 +442,7 @@ class NMPC(Controller):
             "failures": self._failures,
             "cold_restarts": self._retries,
             "turn_switches": self._turn_switches,
+            "detours": self._detours,
             "safe_controller_samples": self._safe_samples,
             "build_s": float(self.build_s),
             "setup_s": float(self.setup_s),

@@ -53,19 +53,40 @@ class TurnDirection:
         X = np.array(self._roll(x0, gain * d0, gain * d1, current, dist, env))
         return X[self.i_psi]
 
+    def rollouts(
+        self, x0, d_meas: float, target: float, tolerance: float, current, dist, env, gain: float = 1.0
+    ) -> dict:
+        """``{+1: (s, way), -1: (s, way)}`` by rudder side: the earliest arrival (s after now;
+        ``inf`` when none within the look-ahead) within ``tolerance`` (rad) of ``target`` (rad,
+        any wrapping) of the roll-out with full positive (+1) or negative (-1) rudder, and the
+        way round it arrives (+1: heading above the present one, -1: below, 0: no arrival).
+        A roll-out may arrive the other way round than its rudder turns first: in a current
+        the float can swing back past its start (a detour round a weather-vaning stall)."""
+        out = {}
+        psi0 = float(x0[self.i_psi])
+        for side in (1, -1):
+            psi = self.headings(x0, d_meas, side * self.ms.angle, current, dist, env, gain)
+            near = np.nonzero(np.abs(_wrap(target - psi)) < tolerance)[0]
+            out[side] = (math.inf, 0)
+            if len(near) and np.isfinite(psi[: near[0] + 1]).all():
+                i = int(near[0])
+                out[side] = ((i + 1) * self.ms.Ts, 1 if psi[i] > psi0 else -1)
+        return out
+
+    @staticmethod
+    def by_way(rollouts: dict) -> dict:
+        """``{+1: s, -1: s}``: the earliest arrival of either roll-out of :meth:`rollouts` per
+        way round (``inf`` when neither arrives that way)."""
+        out = {1: math.inf, -1: math.inf}
+        for t, way in rollouts.values():
+            if way:
+                out[way] = min(out[way], t)
+        return out
+
     def arrivals(
         self, x0, d_meas: float, target: float, tolerance: float, current, dist, env, gain: float = 1.0
     ) -> dict:
         """``{+1: s, -1: s}``: the earliest arrival (s after now; ``inf`` when none within the
         look-ahead) within ``tolerance`` (rad) of ``target`` (rad, any wrapping) of a
         full-rudder roll-out turning the positive (+1) or negative (-1) way round."""
-        out = {1: math.inf, -1: math.inf}
-        psi0 = float(x0[self.i_psi])
-        for full in (self.ms.angle, -self.ms.angle):
-            psi = self.headings(x0, d_meas, full, current, dist, env, gain)
-            near = np.nonzero(np.abs(_wrap(target - psi)) < tolerance)[0]
-            if len(near) and np.isfinite(psi[: near[0] + 1]).all():
-                i = int(near[0])
-                way = 1 if psi[i] > psi0 else -1
-                out[way] = min(out[way], (i + 1) * self.ms.Ts)
-        return out
+        return self.by_way(self.rollouts(x0, d_meas, target, tolerance, current, dist, env, gain))
