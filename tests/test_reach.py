@@ -49,3 +49,29 @@ def test_a_diverging_rollout_gives_no_estimate(tmp_path, monkeypatch):
 
     monkeypatch.setattr(reach, "simulate", diverge)
     assert constant_rudder_reach(_study(tmp_path, 0.2, 30.0)) is None
+
+
+def test_a_current_that_turns_the_float_past_the_set_point_forces_an_overshoot(tmp_path):
+    """Robustness scenario 18 (seed 1): a 0.20 m/s current on the float, small waves, 30 deg
+    from rest.  With full rudder *away* from the set point from t = 0 the float still swings
+    about 29 deg past it, so no controller keeps within 3 deg (the NMPC overshoots 29 deg,
+    with the true state and model too); the paper scenario has no such bound, and a
+    half turn is not assessed (no side is "away")."""
+    extra = (
+        "[current]\nspeed_mps = 0.19611849415282995\ndirection_deg = 244.93604157977362\n"
+        'acts_on = "float"\n[plant.scale]\n"hydro.float.surge_quadratic_nsspmm" = 1.0704055857287527\n'
+        '"rudder.lift_slope_per_rad" = 1.1874413697699846\n"vehicle.yaw_inertia_float_kgm2" = 1.486926449621114\n'
+    )
+    _study(tmp_path, 0.10327474807551529, 30.0, extra)
+    text = (
+        (tmp_path / "s.toml")
+        .read_text()
+        .replace("length_m = 8.0\n", "length_m = 15.534887549559107\ndirection_deg = 104.39309352710718\n")
+    )
+    (tmp_path / "s.toml").write_text(text)
+    forced = constant_rudder_reach(load_study(tmp_path / "s.toml"))
+    assert forced["overshoot_unreachable"] and 25.0 < forced["overshoot_bound_deg"] < 33.0
+    paper = constant_rudder_reach(_study(tmp_path, 0.2, 30.0))
+    assert not paper["overshoot_unreachable"] and paper["overshoot_bound_deg"] < 0.0
+    half = constant_rudder_reach(_study(tmp_path, 0.2, 180.0))
+    assert half["overshoot_bound_deg"] is None and not half["overshoot_unreachable"]

@@ -109,13 +109,17 @@ def format_reach(summary: dict) -> str:
     """The scenarios the plant decides for every controller (constant-rudder reach)."""
     r = summary.get("reach") or {}
     unreach, forced = r.get("settling_unreachable", []), r.get("lost_control_forced", [])
+    past = r.get("overshoot_unreachable", [])
     lines = [
         f"\nconstant-rudder reach (true plant, rudder held at 1/4..1/1 of its limit either way from t = 0; "
         "an estimate, the same for every controller): "
         f"{len(unreach)} scenario(s) cannot settle within settling_time_s for any controller"
         + (f" ({', '.join(map(str, unreach))})" if unreach else ""),
+        f"  {len(past)} go past the set point by more than overshoot_deg even with full rudder away from it"
+        + (f" ({', '.join(map(str, past))})" if past else ""),
         f"  and {len(forced)} lose control for any controller"
         + (f" ({', '.join(map(str, forced))})" if forced else ""),
+        "  ('pass where reachable' counts the scenarios where neither settling nor overshoot is out of reach)",
     ]
     if r.get("not_assessed"):
         lines.append(f"  not assessed (set-point schedules, diverging roll-outs): {len(r['not_assessed'])} scenario(s)")

@@ -56,6 +56,12 @@ def plot_sweep(rows, spec, controllers, keys, out: Path) -> list[Path]:
                 x[beyond], y[beyond], facecolors="none", edgecolors="black", marker="s", s=70, linewidths=0.8,
                 label=f"settling out of reach for any controller ({beyond.sum()})",
             )  # fmt: skip
+        past = np.array([bool(r.get("reach.overshoot_unreachable")) for r in rs])
+        if past.any():
+            ax.scatter(
+                x[past], y[past], facecolors="none", edgecolors="purple", marker="D", s=90, linewidths=0.8,
+                label=f"overshoot forced for any controller ({past.sum()})",
+            )  # fmt: skip
         ax.set_title(f"{name}: {ok.mean() * 100:.0f} % pass", fontsize=10)
         ax.set_xlabel(_label(kx))
         if xc:

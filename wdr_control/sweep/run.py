@@ -325,7 +325,10 @@ def summarise(spec: SweepSpec, rows: list[dict[str, Any]], controllers: list[str
             for r in ranked[:5]
         ]
         n = len(rs)
-        reachable = [r for r in rs if r.get("reach.settling_unreachable") is False]
+        # the plant allows every criterion: settling reachable, overshoot not forced
+        reachable = [
+            r for r in rs if r.get("reach.settling_unreachable") is False and not r.get("reach.overshoot_unreachable")
+        ]
         not_forced = [r for r in rs if r.get("reach.lost_control_forced") is False]
         per[name] = {
             "runs": n,
@@ -359,6 +362,7 @@ def summarise(spec: SweepSpec, rows: list[dict[str, Any]], controllers: list[str
         "reach": {
             "settling_unreachable": sorted(r["scenario"] for r in first_rows if r.get("reach.settling_unreachable")),
             "lost_control_forced": sorted(r["scenario"] for r in first_rows if r.get("reach.lost_control_forced")),
+            "overshoot_unreachable": sorted(r["scenario"] for r in first_rows if r.get("reach.overshoot_unreachable")),
             "not_assessed": sorted(r["scenario"] for r in first_rows if r.get("reach.settling_unreachable") is None),
         },
         "fresh_builds": dict(builds),

@@ -36,7 +36,14 @@ CRITERIA_COLUMNS = tuple(f"ok.{c}" for c in Criteria.NAMES)
 MACHINE_COLUMNS = TIMING_COLUMNS + ("builds", "worker")
 #: the scenario's constant-rudder reach (:func:`~wdr_control.reach.constant_rudder_reach`), the same
 #: in every controller's row
-REACH_COLUMNS = ("reach.settle_band_s", "reach.lost_band_s", "reach.settling_unreachable", "reach.lost_control_forced")
+REACH_COLUMNS = (
+    "reach.settle_band_s",
+    "reach.lost_band_s",
+    "reach.settling_unreachable",
+    "reach.lost_control_forced",
+    "reach.overshoot_bound_deg",
+    "reach.overshoot_unreachable",
+)
 
 
 def flatten(entry: dict) -> dict[str, Any]:
