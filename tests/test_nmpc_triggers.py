@@ -133,6 +133,7 @@ config = "nmpc"
 name = "nmpc-short-way"
 config = "nmpc"
 turn_check_deg = 180.0
+turn_first_check_s = 10.0
 """
 
 
@@ -141,7 +142,8 @@ def test_turn_direction_rollouts_choose_the_open_side(tmp_path):
     the positive way stalls near 45-60 deg with full rudder (no trim there), the negative way
     arrives in about 60 s.  The full-rudder roll-outs of the prediction model see it within
     the first 10 s and the NMPC goes the open way round; with the rule off (checked only above
-    180 deg of error) it stays on the stalled side and loses control."""
+    180 deg of error, first after 10 s, when the error is below 180 deg) it stays on the
+    stalled side and loses control."""
     p = tmp_path / "slow_side.toml"
     p.write_text(SLOW_SIDE)
     st = load_study(p)
@@ -265,9 +267,9 @@ def test_a_mid_run_half_turn_is_decided_at_the_change(tmp_path):
     assert result_metrics(now)["float"]["iae_deg_s"] < result_metrics(late)["float"]["iae_deg_s"]
 
 
-def _stall_study(waves, current, heading_deg, sensors, scale):
+def _stall_study(waves, current, heading_deg, sensors, scale, other=("nmpc-no-stall-rules", "turn_stall_deg = 0.0")):
     """A held-out sweep scenario (seed 7 of the robustness sweep) as a study text: the NMPC
-    and the NMPC without the stall rules (``turn_stall_deg = 0`` turns them off)."""
+    and, by default, the NMPC without the stall rules (``turn_stall_deg = 0`` turns them off)."""
     h, lam, wd = waves
     c, cd, on = current
     hs, rs, gs, seed = sensors
@@ -298,9 +300,9 @@ seed = {seed}
 name = "nmpc"
 config = "nmpc"
 [[controllers]]
-name = "nmpc-no-stall-rules"
+name = "{other[0]}"
 config = "nmpc"
-turn_stall_deg = 0.0
+{other[1]}
 """
 
 
@@ -356,3 +358,27 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     assert m["settling_time_s"] is not None
     assert m["overshoot_deg"] <= st.criteria.overshoot_deg  # the long way round is no overshoot
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
+
+
+def test_a_half_turn_from_the_start_is_decided_after_the_first_estimates(tmp_path):
+    """Held-out scenario 85 (0.21 m/s current on the float, 180 deg from rest, rudder lift
+    x0.74): the negative way round arrives in about 60 s, the positive in about 120 s.  The
+    first sample's wrapped error picks a side by compass noise; the full-rudder roll-outs
+    after the EKF's first 3 s (``turn_first_check_s``) take the open side and settle within
+    90 s; deciding only after 10 s (the rule for other set points) settles later than 90 s."""
+    p = tmp_path / "half_turn_start.toml"
+    p.write_text(
+        _stall_study(
+            (0.2667400814463389, 21.07327781902426, 209.87289058393213),
+            (0.2118896812915863, 339.14217268072935, "float"),
+            180.0,
+            (0.9130329564585213, 0.16010689828300037, 0.05885496623161834, 833507),
+            (1.1685740685415893, 0.7448442405822041, 1.2444417739053961),
+            other=("nmpc-decides-at-10-s", "turn_first_check_s = 10.0"),
+        )
+    )
+    st = load_study(p)
+    early, late = (result_metrics(simulate(st, spec))["float"] for spec in st.controllers)
+    assert early["settling_time_s"] is not None and early["settling_time_s"] <= st.criteria.settling_time_s
+    assert late["settling_time_s"] is None or late["settling_time_s"] > st.criteria.settling_time_s
+    assert early["iae_deg_s"] < late["iae_deg_s"]

@@ -93,7 +93,8 @@ class NMPC(Controller):
       row), limit_tolerance_rad, estimator ("ekf" | "oracle"), current_on_glider (0..1: the
       prior share of the current on the glider; the EKF estimates it), compile (true),
       turn_check_deg, turn_check_every_s (s), turn_lookahead_s (s), turn_margin_s (s),
-      turn_release_deg, wrap_hysteresis_deg (the way round, see above), turn_stall_deg
+      turn_release_deg, wrap_hysteresis_deg (the way round, see above), turn_first_check_s
+      (a near-half turn from the first sample is decided after this long, s), turn_stall_deg
       (stalled turns, see above; 0: off), and the EKF settings
       in an ``[ekf]`` table (see EKFSettings).
     """
@@ -131,6 +132,9 @@ class NMPC(Controller):
         self.turn_check_every_s = r.number("turn_check_every_s", 10.0, positive=True, unit="s")
         self.turn_lookahead_s = r.number("turn_lookahead_s", 200.0, positive=True, max=3600.0, unit="s")
         self.turn_margin_s = r.number("turn_margin_s", 20.0, nonnegative=True, unit="s")
+        #: a near-half turn set at the first sample is first checked after this long (s): the
+        #: estimator's first current estimate
+        self.turn_first_check_s = r.number("turn_first_check_s", 3.0, nonnegative=True, unit="s")
         #: a committed direction is kept until the error is below turn_release (rad)
         self.turn_release = math.radians(r.number("turn_release_deg", 90.0, positive=True, max=180, unit="deg"))
         #: near +-180 deg of error the way round of the previous sample is kept while the error
@@ -346,9 +350,12 @@ class NMPC(Controller):
             ambiguous = abs(wrap_pi(target - est.xr[self._ipsi])) > math.pi - self.wrap_hysteresis
             self._target, self._turn, self._way = target, 0, 0
             self._detour, self._check_err, self._stalled_checks, self._stall_switched = 0, math.inf, 0, False
-            # the first check waits turn_check_every_s for a first current estimate, except for
-            # a near-half turn once the estimator has run: which way round is then decided now
-            wait = 0 if (ambiguous and not self._first) else round(self.turn_check_every_s / self.period_s)
+            # the first check waits turn_check_every_s for a first current estimate, except for a
+            # near-half turn: which way round is decided at once when the estimator has run, and
+            # after turn_first_check_s when the set point comes with the first sample
+            wait = round(self.turn_check_every_s / self.period_s)
+            if ambiguous:
+                wait = round(self.turn_first_check_s / self.period_s) if self._first else 0
             self._next_turn_check = self._k + wait
         t0 = time.perf_counter()
         self._env[self._ie_share] = est.current_on_glider
