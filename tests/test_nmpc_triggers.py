@@ -306,6 +306,15 @@ config = "nmpc"
 """
 
 
+def _run_pair(tmp_path, *scenario, **kw):
+    """Write the study of :func:`_stall_study`, run its two controllers: (study, first, second)."""
+    p = tmp_path / "scenario.toml"
+    p.write_text(_stall_study(*scenario, **kw))
+    st = load_study(p)
+    first, second = (simulate(st, spec) for spec in st.controllers)
+    return st, first, second
+
+
 def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
     """Held-out scenario 92 (small waves, H 0.12 m; 0.23 m/s current on the float; 180 deg):
     with full positive rudder the float stalls near 100 deg for good.  The full-rudder
@@ -313,18 +322,14 @@ def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
     about 30 deg and then back past the start (the current carries the float round).  The
     NMPC's 40 s plan cannot see that; the stall rule flies the roll-out's rudder and keeps
     control.  Without the rule the NMPC loses control."""
-    p = tmp_path / "detour.toml"
-    p.write_text(
-        _stall_study(
-            (0.11785457867813848, 19.973162631990018, 53.79940403364327),
-            (0.2283320262630113, 297.6382706029223, "float"),
-            180.0,
-            (0.214110004235808, 0.5658922510234372, 0.03208728277323086, 942864),
-            (0.9804826216290744, 0.8391038187292489, 1.1379875079050477),
-        )
+    st, ruled, plain = _run_pair(
+        tmp_path,
+        (0.11785457867813848, 19.973162631990018, 53.79940403364327),
+        (0.2283320262630113, 297.6382706029223, "float"),
+        180.0,
+        (0.214110004235808, 0.5658922510234372, 0.03208728277323086, 942864),
+        (0.9804826216290744, 0.8391038187292489, 1.1379875079050477),
     )
-    st = load_study(p)
-    ruled, plain = (simulate(st, spec) for spec in st.controllers)
     assert result_lost_control(plain, st.criteria)
     assert plain.solver["detours"] == 0
     assert not result_lost_control(ruled, st.criteria), ruled.messages
@@ -339,18 +344,14 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     the prediction model says the short way arrives in about 120 s, but the true plant creeps
     (about 1 deg per 10 s) and the prediction recedes.  After two stalled checks the NMPC
     tries the long way round once and settles; without the rule it loses control."""
-    p = tmp_path / "other_way.toml"
-    p.write_text(
-        _stall_study(
-            (0.18367229819293657, 14.399549943011834, 156.4679261471253),
-            (0.2659391160156452, 195.02869444347348, "float"),
-            90.0,
-            (1.3241904153298223, 0.2707934660617037, 0.03808575096432297, 797186),
-            (1.0632226649325003, 1.099508671929239, 1.0430189257843572),
-        )
+    st, ruled, plain = _run_pair(
+        tmp_path,
+        (0.18367229819293657, 14.399549943011834, 156.4679261471253),
+        (0.2659391160156452, 195.02869444347348, "float"),
+        90.0,
+        (1.3241904153298223, 0.2707934660617037, 0.03808575096432297, 797186),
+        (1.0632226649325003, 1.099508671929239, 1.0430189257843572),
     )
-    st = load_study(p)
-    ruled, plain = (simulate(st, spec) for spec in st.controllers)
     assert result_lost_control(plain, st.criteria)
     assert not result_lost_control(ruled, st.criteria), ruled.messages
     assert ruled.solver["turn_switches"] >= 1
@@ -366,19 +367,16 @@ def test_a_half_turn_from_the_start_is_decided_after_the_first_estimates(tmp_pat
     first sample's wrapped error picks a side by compass noise; the full-rudder roll-outs
     after the EKF's first 3 s (``turn_first_check_s``) take the open side and settle within
     90 s; deciding only after 10 s (the rule for other set points) settles later than 90 s."""
-    p = tmp_path / "half_turn_start.toml"
-    p.write_text(
-        _stall_study(
-            (0.2667400814463389, 21.07327781902426, 209.87289058393213),
-            (0.2118896812915863, 339.14217268072935, "float"),
-            180.0,
-            (0.9130329564585213, 0.16010689828300037, 0.05885496623161834, 833507),
-            (1.1685740685415893, 0.7448442405822041, 1.2444417739053961),
-            other=("nmpc-decides-at-10-s", "turn_first_check_s = 10.0"),
-        )
+    st, *runs = _run_pair(
+        tmp_path,
+        (0.2667400814463389, 21.07327781902426, 209.87289058393213),
+        (0.2118896812915863, 339.14217268072935, "float"),
+        180.0,
+        (0.9130329564585213, 0.16010689828300037, 0.05885496623161834, 833507),
+        (1.1685740685415893, 0.7448442405822041, 1.2444417739053961),
+        other=("nmpc-decides-at-10-s", "turn_first_check_s = 10.0"),
     )
-    st = load_study(p)
-    early, late = (result_metrics(simulate(st, spec))["float"] for spec in st.controllers)
+    early, late = (result_metrics(r)["float"] for r in runs)
     assert early["settling_time_s"] is not None and early["settling_time_s"] <= st.criteria.settling_time_s
     assert late["settling_time_s"] is None or late["settling_time_s"] > st.criteria.settling_time_s
     assert early["iae_deg_s"] < late["iae_deg_s"]

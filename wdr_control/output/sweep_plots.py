@@ -9,6 +9,12 @@ import numpy as np
 
 from .plots import plt, save_figure
 
+#: the plant's bounds marked on the pass/fail plot: (runs.csv column, colour, marker, size, label)
+REACH_MARKERS = (
+    ("reach.settling_unreachable", "black", "s", 70, "settling out of reach"),
+    ("reach.overshoot_unreachable", "purple", "D", 90, "overshoot forced"),
+)
+
 
 def _axis_values(rows, key):
     vals = [r.get(key) for r in rows]
@@ -50,18 +56,13 @@ def plot_sweep(rows, spec, controllers, keys, out: Path) -> list[Path]:
         fail = ~ok & ~lost
         ax.scatter(x[fail], y[fail], c="tab:orange", marker="x", s=26, label=f"fail ({fail.sum()})")
         ax.scatter(x[lost], y[lost], c="tab:red", marker="^", s=26, label=f"lost control ({lost.sum()})")
-        beyond = np.array([bool(r.get("reach.settling_unreachable")) for r in rs])
-        if beyond.any():
-            ax.scatter(
-                x[beyond], y[beyond], facecolors="none", edgecolors="black", marker="s", s=70, linewidths=0.8,
-                label=f"settling out of reach for any controller ({beyond.sum()})",
-            )  # fmt: skip
-        past = np.array([bool(r.get("reach.overshoot_unreachable")) for r in rs])
-        if past.any():
-            ax.scatter(
-                x[past], y[past], facecolors="none", edgecolors="purple", marker="D", s=90, linewidths=0.8,
-                label=f"overshoot forced for any controller ({past.sum()})",
-            )  # fmt: skip
+        for col, colour, marker, size, what in REACH_MARKERS:
+            hit = np.array([bool(r.get(col)) for r in rs])
+            if hit.any():
+                ax.scatter(
+                    x[hit], y[hit], facecolors="none", edgecolors=colour, marker=marker, s=size, linewidths=0.8,
+                    label=f"{what} for any controller ({hit.sum()})",
+                )  # fmt: skip
         ax.set_title(f"{name}: {ok.mean() * 100:.0f} % pass", fontsize=10)
         ax.set_xlabel(_label(kx))
         if xc:
