@@ -363,6 +363,15 @@ class NMPC(Controller):
         turned = self._turn_check(est, meas, sp)
         if turned:
             sp = self._setpoints(est, meas, setpoint)
+        if self._detour:  # flying a detour: full rudder to its side, no plan (cold start after)
+            self._w = None
+            cmd = self._detour * self.P.rudder_max
+            self.backup.follow(meas, cmd)
+            self._first = False
+            self._cmd_prev = cmd
+            self._k += 1
+            self._log = {**self._estimate_log(est), "solve_ms": math.nan, "safe_controller": 0.0, "detour": 1.0}
+            return cmd
         p = self.ms.params(
             est.xr,
             meas.rudder,
@@ -374,15 +383,6 @@ class NMPC(Controller):
             est.rudder_gain_error,
             est.float_yaw_error,
         )
-        if self._detour:  # flying a detour: full rudder to its side, no plan (cold start after)
-            self._w = None
-            cmd = self._detour * self.P.rudder_max
-            self.backup.follow(meas, cmd)
-            self._first = False
-            self._cmd_prev = cmd
-            self._k += 1
-            self._log = {**self._estimate_log(est), "solve_ms": math.nan, "safe_controller": 0.0, "detour": 1.0}
-            return cmd
         cold = self._w is None or turned or not np.isfinite(p).all()
         w0 = self._cold_start(p) if cold else self.ms.shift(self._w)
         w, why = self._solve(w0, p, self.initial_iterations if cold else self.sqp_iterations, meas.rudder)
