@@ -218,6 +218,7 @@ class NMPC(Controller):
         self._next_turn_check = 0
         self._target = math.nan
         self._detour = 0  # rudder side (+-1) of a detour being flown, 0: none
+        self._hold_start = False  # next solve starts from the held rudder (a detour handed over)
         self._detours = 0
         self._check_err = math.inf  # |error| (rad) at the previous turn check
         self._stalled_checks = 0  # turn checks in a row at which the turn was stalled
@@ -250,6 +251,7 @@ class NMPC(Controller):
         True when the way round changed."""
         e0 = float(sp[0] - est.xr[self._ipsi])
         if abs(e0) < self.turn_check:
+            self._hold_start = self._hold_start or bool(self._detour)
             self._detour, self._check_err, self._stalled_checks = 0, math.inf, 0
             return False
         if self._k < self._next_turn_check:
@@ -284,8 +286,15 @@ class NMPC(Controller):
         # round (first away from the set point, then back past the start): fly that roll-out
         side = self._detour or (1 if self._cmd_prev > 0 else -1)
         if self._detour:
-            if not math.isfinite(ro[side][0]):
+            # checked every sample while flown; handed to the plan once the arrival is inside its
+            # horizon with turn_check_every_s to spare (the plan then brakes), warm-started from
+            # the roll-out itself (the held rudder)
+            self._next_turn_check = self._k + 1
+            arrival = ro[side][0]
+            if not math.isfinite(arrival) or arrival <= self.N * self.period_s - self.turn_check_every_s:
+                self._hold_start = math.isfinite(arrival)
                 self._detour = 0
+                self._next_turn_check = self._k + round(self.turn_check_every_s / self.period_s)
         elif stalled and not math.isfinite(ro[side][0]) and math.isfinite(ro[-side][0]) and ro[-side][1] == way:
             self._detour = -side
             self._detours += 1
@@ -384,7 +393,11 @@ class NMPC(Controller):
             est.float_yaw_error,
         )
         cold = self._w is None or turned or not np.isfinite(p).all()
-        w0 = self._cold_start(p) if cold else self.ms.shift(self._w)
+        if self._hold_start and not turned:  # a detour handed over: its roll-out is the guess
+            w0 = self.ms.rollout(p)
+        else:
+            w0 = self._cold_start(p) if cold else self.ms.shift(self._w)
+        self._hold_start = False
         w, why = self._solve(w0, p, self.initial_iterations if cold else self.sqp_iterations, meas.rudder)
         if w is None and not cold:
             self._retries += 1
