@@ -75,7 +75,8 @@ def read_runs(path: Path, cols: list[str] | None = None) -> list[dict[str, Any]]
     reader = csv.DictReader(io.StringIO(text))
     if cols is not None and reader.fieldnames is not None and list(reader.fieldnames) != cols:
         raise OutputError(
-            f"{path}: its columns are not this sweep's (written by another sweep file); "
+            f"{path}: its columns are not this sweep's (written by another sweep file or another "
+            "version of wdr-control); "
             "run without --resume to start again, or choose another --out"
         )
     return [{k: parse_cell(v) for k, v in r.items()} for r in reader]

@@ -20,7 +20,18 @@ from ..simulation import make_controller, simulate
 
 BODY_METRICS = ("iae_deg_s", "settling_time_s", "overshoot_deg", "steady_error_deg", "oscillation_pp_deg")
 RUDDER_METRICS = ("max_abs_deg", "max_rate_deg_s", "travel_deg")
-SOLVER_STATS = ("median_ms", "p95_ms", "max_ms", "solves", "failures", "build_s", "setup_s")
+SOLVER_STATS = (
+    "median_ms",
+    "p95_ms",
+    "max_ms",
+    "solves",
+    "failures",
+    "build_s",
+    "setup_s",
+    "safe_controller_samples",
+    "turn_switches",
+    "detours",
+)
 #: the metrics.json entry flattened: one column each (missing: empty)
 METRIC_COLUMNS = (
     ("target", "preview_s")
