@@ -31,6 +31,11 @@ def wrap_deg(a):
     return (np.asarray(a) + 180.0) % 360.0 - 180.0
 
 
+def unwrap_deg(a):
+    """A heading series (deg) without its 360-deg jumps (continuous, in degrees)."""
+    return np.degrees(np.unwrap(np.radians(np.asarray(a, float))))
+
+
 def heading_metrics(
     t, psi_deg, setpoint_deg, change_times=(0.0,), band_deg: float = SETTLE_BAND_DEG, tail_s: float = TAIL_S
 ) -> dict:
@@ -55,7 +60,7 @@ def heading_metrics(
     # either way, approaches from that side and has no overshoot until it passes the set point)
     overshoot = 0.0
     if np.any(after):
-        psi_u = np.degrees(np.unwrap(np.radians(np.asarray(psi_deg, float)[after])))
+        psi_u = unwrap_deg(np.asarray(psi_deg, float)[after])
         target = psi_u[-1] + float(wrap_deg(np.asarray(setpoint_deg, float)[after][-1] - psi_u[-1]))
         e_u = target - psi_u
         sign = np.sign(e_u[0]) if e_u[0] != 0 else 1.0

@@ -36,7 +36,7 @@ from dataclasses import replace
 import numpy as np
 
 from .errors import SimulationError
-from .metrics import SETTLE_BAND_DEG, wrap_deg
+from .metrics import SETTLE_BAND_DEG, unwrap_deg, wrap_deg
 from .settings.study import ControllerSpec, Study
 from .simulation import simulate
 
@@ -59,7 +59,7 @@ def past_setpoint_deg(t, heading_deg, setpoint_deg, window_s: float) -> float:
     """Largest excursion (deg) of the unwrapped heading past the set point within ``window_s``
     of the start, on the far side from the start (the short way round; negative: never past)."""
     t = np.asarray(t, float)
-    psi = np.degrees(np.unwrap(np.radians(np.asarray(heading_deg, float))))
+    psi = unwrap_deg(heading_deg)
     step = float(wrap_deg(float(np.asarray(setpoint_deg, float)[0]) - psi[0]))
     target = psi[0] + step
     side = 1.0 if step >= 0 else -1.0

@@ -376,11 +376,7 @@ class NMPC(Controller):
             self._w = None
             cmd = self._detour * self.P.rudder_max
             self.backup.follow(meas, cmd)
-            self._first = False
-            self._cmd_prev = cmd
-            self._k += 1
-            self._log = {**self._estimate_log(est), "solve_ms": math.nan, "safe_controller": 0.0, "detour": 1.0}
-            return cmd
+            return self._sent(cmd, est, solve_ms=math.nan, safe=False, detour=True)
         p = self.ms.params(
             est.xr,
             meas.rudder,
@@ -427,14 +423,18 @@ class NMPC(Controller):
         else:
             cmd = float(np.clip(self.ms.rudder_plan(w)[0], -self.P.rudder_max, self.P.rudder_max))
             self.backup.follow(meas, cmd)
+        return self._sent(cmd, est, solve_ms=ms, safe=use_safe, detour=False)
+
+    def _sent(self, cmd: float, est, solve_ms: float, safe: bool, detour: bool) -> float:
+        """Book the command sent this sample (rad) and its log row; returns ``cmd``."""
         self._first = False
         self._cmd_prev = cmd
         self._k += 1
         self._log = {
             **self._estimate_log(est),
-            "solve_ms": ms,
-            "safe_controller": 1.0 if use_safe else 0.0,
-            "detour": 0.0,
+            "solve_ms": solve_ms,
+            "safe_controller": 1.0 if safe else 0.0,
+            "detour": 1.0 if detour else 0.0,
         }
         return cmd
 
