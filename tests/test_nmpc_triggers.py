@@ -380,3 +380,49 @@ def test_a_half_turn_from_the_start_is_decided_after_the_first_estimates(tmp_pat
     assert early["settling_time_s"] is not None and early["settling_time_s"] <= st.criteria.settling_time_s
     assert late["settling_time_s"] is None or late["settling_time_s"] > st.criteria.settling_time_s
     assert early["iae_deg_s"] < late["iae_deg_s"]
+
+
+def test_a_rudder_the_model_has_reversed_is_caught_by_the_progress_check(tmp_path):
+    """Held-out scenario 8 of seed 13 (weak waves, H 0.11 m; 0.2 m/s head current on both
+    bodies; drag x1.30): the vehicle drifts backwards over ground.  In the first 8 s the EKF
+    puts the current on the float alone, so the model's glider moves backwards through the
+    water and its rudder acts reversed: the plan steers away from the 30 deg set point.  The
+    progress check sees the model promise progress while the heading moves away, resets the
+    EKF's model errors, and the NMPC keeps control; without it (``model_check_deg = 0``) the
+    NMPC loses control, where the paper PID and the LQI keep it."""
+    st, checked, plain = _run_pair(
+        tmp_path,
+        (0.1125772141365614, 18.991355898186953, 305.4326551300449),
+        (0.19761215455001177, 185.50567687999947, "both"),
+        30.0,
+        (0.4360905327985162, 0.1746459305353161, 0.05034770152481419, 207689),
+        (1.2966384821009247, 1.136949489333753, 1.0955489116985233),
+        other=("nmpc-no-progress-check", "model_check_deg = 0.0"),
+    )
+    assert result_lost_control(plain, st.criteria)
+    assert plain.solver["model_resets"] == 0
+    assert not result_lost_control(checked, st.criteria), checked.messages
+    assert checked.solver["model_resets"] >= 1
+    m = result_metrics(checked)["float"]
+    assert m["settling_time_s"] is not None
+    assert m["overshoot_deg"] <= st.criteria.overshoot_deg
+    assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
+
+
+def test_a_stalled_turn_whose_arrival_lies_beyond_the_horizon_holds_full_rudder(tmp_path):
+    """Held-out scenario 60 of seed 17 (weak waves, H 0.10 m; 0.29 m/s current on the float,
+    90 deg): the float stalls near 23 deg.  The full-rudder roll-outs arrive, but only after
+    about 150 s, beyond the 40 s plan, whose rudder wanders between 0 and 30 deg without
+    progress.  After two stalled checks the NMPC flies the soonest roll-out and keeps
+    control; without the stall rules (``turn_stall_deg = 0``) it loses control."""
+    st, ruled, plain = _run_pair(
+        tmp_path,
+        (0.10183400824989582, 16.13182961393899, 271.25640058775997),
+        (0.28659620641914707, 197.4145349046769, "float"),
+        90.0,
+        (1.0269328058972154, 0.3222506103374394, 0.03471679366634759, 658478),
+        (1.1145406643600007, 1.2871041703818364, 1.073470574132751),
+    )
+    assert result_lost_control(plain, st.criteria)
+    assert not result_lost_control(ruled, st.criteria), ruled.messages
+    assert ruled.solver["detours"] >= 1

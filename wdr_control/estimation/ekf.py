@@ -245,6 +245,22 @@ class CurrentEKF:
         self._delta_prev = meas.rudder
         self._update(meas)
 
+    def reset_model_errors(self) -> None:
+        """Put the model-error states (the current's share on the glider ``m``, the rudder
+        effectiveness error ``k``, the float yaw-response error ``j``) back to their priors,
+        uncorrelated with the rest: the NMPC's progress check found the model steering the
+        wrong way (``controllers/nmpc/progress_check.py``).  State, current and biases stay."""
+        s = self.s
+        for i, value, std in (
+            (IM, self.pred.current_on_glider, s.initial_current_share_std),
+            (IK, 0.0, s.initial_rudder_gain_std),
+            (IJ, 0.0, s.initial_float_yaw_std),
+        ):
+            self.z[i] = value
+            self.P[i, :] = 0.0
+            self.P[:, i] = 0.0
+            self.P[i, i] = std**2
+
     def _update(self, meas) -> None:
         y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider, meas.float_vn, meas.float_ve])
         yh, H = self._meas(self.z, meas.rudder, self.env)
@@ -327,6 +343,9 @@ class OracleEstimator:
         speed, direction = env[ENV_IX["current_speed_mps"]], env[ENV_IX["current_dir_rad"]]
         c = speed * np.array([math.cos(direction), math.sin(direction)])
         return Estimate(reduce_state(meas.x_true), c, np.zeros(2), 0.0, float(env[ENV_IX["current_on_glider"]]))
+
+    def reset_model_errors(self) -> None:
+        """Nothing to reset: the oracle has no model-error states."""
 
     def step(self, meas, cmd_prev: float) -> Estimate:
         self._est = self._from(meas)

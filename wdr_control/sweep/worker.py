@@ -31,6 +31,7 @@ SOLVER_STATS = (
     "safe_controller_samples",
     "turn_switches",
     "detours",
+    "model_resets",
 )
 #: the metrics.json entry flattened: one column each (missing: empty)
 METRIC_COLUMNS = (

@@ -39,6 +39,12 @@
      side's does (the same way round, by a detour), that roll-out is flown (full rudder, no
      plan) until a check says it no longer arrives; after two stalled checks in a row the
      other way round is tried once per set point.
+  6. progress check (:mod:`.progress_check`): every ``model_check_every_s`` the prediction
+     model is rolled out from the estimate of ``model_check_s`` ago with the rudder sent
+     since; when it says the error fell by more than ``model_check_deg`` while the heading
+     moved away by more, at two checks in a row, the model has the rudder's effect wrong:
+     the EKF's model-error states (share, rudder and float-response errors) go back to
+     their priors and the plan starts cold.
 
   The safe controller is the LQI (:class:`~wdr_control.controllers.lqi.LQI`) at the
   NMPC's period on the same design model, run every sample and kept bumpless
@@ -62,6 +68,7 @@ from ..base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
 from ..lqi import LQI
 from .condensed import CondensedRTI
 from .problem import CostWeights, RudderLimits
+from .progress_check import ProgressCheck, Snapshot
 from .solver import IpoptSolver, RTISolver
 from .transcription import MultipleShooting
 from .turn_direction import TurnDirection
@@ -95,7 +102,8 @@ class NMPC(Controller):
       turn_check_deg, turn_check_every_s (s), turn_lookahead_s (s), turn_margin_s (s),
       turn_release_deg, wrap_hysteresis_deg (the way round, see above), turn_first_check_s
       (a near-half turn from the first sample is decided after this long, s), turn_stall_deg
-      (stalled turns, see above; 0: off), and the EKF settings
+      (stalled turns, see above; 0: off), model_check_s, model_check_every_s (s),
+      model_check_deg (the progress check, see above; 0: off), and the EKF settings
       in an ``[ekf]`` table (see EKFSettings).
     """
 
@@ -145,6 +153,10 @@ class NMPC(Controller):
         #: flown (a detour), and after two stalled checks the other way round is tried once
         #: (0 turns both stall rules off)
         self.turn_stall = math.radians(r.number("turn_stall_deg", 2.0, nonnegative=True, max=90, unit="deg"))
+        #: progress check: window and period (s), tolerance (rad; 0 turns it off)
+        self.model_check_s = r.number("model_check_s", 20.0, positive=True, max=600.0, unit="s")
+        self.model_check_every_s = r.number("model_check_every_s", 5.0, positive=True, max=600.0, unit="s")
+        self.model_check = math.radians(r.number("model_check_deg", 3.0, nonnegative=True, max=90, unit="deg"))
         ekf = EKFSettings()
         er = r.table("ekf")
         if er is not None:
@@ -186,6 +198,10 @@ class NMPC(Controller):
             self.qp_solver = IpoptSolver(self.ms)
         #: the full-rudder roll-outs that choose the way round
         self.turn = TurnDirection(self.ms, self._ipsi, self.turn_lookahead_s)
+        #: predicted against observed progress toward the set point
+        self.progress = ProgressCheck(
+            self.ms, self._ipsi, self.model_check_s, self.model_check_every_s, self.model_check
+        )
         self._env = self.pred.env_nominal.copy()
         self._ie_share = ENV_IX["current_on_glider"]
         #: the safe controller (LQI at this period on the same design model)
@@ -223,6 +239,8 @@ class NMPC(Controller):
         self._check_err = math.inf  # |error| (rad) at the previous turn check
         self._stalled_checks = 0  # turn checks in a row at which the turn was stalled
         self._stall_switched = False  # the way round was changed for a stall (once per set point)
+        self._model_resets = 0
+        self.progress.reset()
         self.backup.reset()
 
     def _setpoints(self, est, meas: Measurement, setpoint: Setpoint | None) -> np.ndarray:
@@ -298,7 +316,32 @@ class NMPC(Controller):
         elif stalled and not math.isfinite(ro[side][0]) and math.isfinite(ro[-side][0]) and ro[-side][1] == way:
             self._detour = -side
             self._detours += 1
+        elif self._stalled_checks >= 2:
+            # stalled twice in a row, and every roll-out that arrives this way round arrives
+            # beyond the plan's horizon (less the check period): the plan cannot see that
+            # holding full rudder gets there, so the soonest such roll-out is flown
+            this_way = [(ro[s][0], s) for s in (1, -1) if ro[s][1] == way and math.isfinite(ro[s][0])]
+            if this_way and min(this_way)[0] > self.N * self.period_s - self.turn_check_every_s:
+                self._detour = min(this_way)[1]
+                self._detours += 1
         return False
+
+    def _progress_wrong(self, est, meas: Measurement, target: float) -> bool:
+        """Record this sample for the progress check (step 6) and return its verdict."""
+        env = self._env.copy()
+        env[self._ie_share] = est.current_on_glider
+        self.progress.push(
+            Snapshot(
+                est.xr.copy(),
+                meas.rudder,
+                np.asarray(est.current_ne, float).copy(),
+                np.append(est.yaw_bias, est.float_yaw_error),
+                1.0 + est.rudder_gain_error,
+                est.rudder_bias,
+                env,
+            )
+        )
+        return self.progress.check(target, float(est.xr[self._ipsi]))
 
     def _cold_start(self, p: np.ndarray) -> np.ndarray:
         """Roll-out of the safe controller's feedback law on the prediction model."""
@@ -366,7 +409,13 @@ class NMPC(Controller):
             if ambiguous:
                 wait = round(self.turn_first_check_s / self.period_s) if self._first else 0
             self._next_turn_check = self._k + wait
+            self.progress.reset()
         t0 = time.perf_counter()
+        if self.model_check > 0 and setpoint is not None and self._progress_wrong(est, meas, target):
+            self.estimator.reset_model_errors()
+            est = self.estimator.estimate()
+            self._w = None
+            self._model_resets += 1
         self._env[self._ie_share] = est.current_on_glider
         sp = self._setpoints(est, meas, setpoint)
         turned = self._turn_check(est, meas, sp)
@@ -429,6 +478,7 @@ class NMPC(Controller):
         """Book the command sent this sample (rad) and its log row; returns ``cmd``."""
         self._first = False
         self._cmd_prev = cmd
+        self.progress.sent(cmd)
         self._k += 1
         self._log = {
             **self._estimate_log(est),
@@ -463,6 +513,7 @@ class NMPC(Controller):
             "cold_restarts": self._retries,
             "turn_switches": self._turn_switches,
             "detours": self._detours,
+            "model_resets": self._model_resets,
             "safe_controller_samples": self._safe_samples,
             "build_s": float(self.build_s),
             "setup_s": float(self.setup_s),

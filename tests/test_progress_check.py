@@ -1,0 +1,64 @@
+"""The NMPC's progress check (controllers/nmpc/progress_check.py) on a scripted model."""
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from wdr_control.controllers.nmpc.progress_check import ProgressCheck, Snapshot
+
+I_PSI = 0
+
+
+def _ms(rate_per_rad: float = 0.05):
+    """A stand-in transcription: the heading turns at ``rate_per_rad`` rad/s per rad of rudder."""
+
+    def mapaccum(_name, steps):
+        def roll(x0, d0, d1, current, dist, env):
+            psi = float(x0[I_PSI]) + rate_per_rad * np.cumsum(np.asarray(d1, float))
+            return np.vstack([psi, np.zeros((1, steps))])
+
+        return roll
+
+    return SimpleNamespace(Ts=1.0, interval=SimpleNamespace(mapaccum=mapaccum))
+
+
+def _snap(psi: float, rudder: float) -> Snapshot:
+    return Snapshot(np.array([psi, 0.0]), rudder, np.zeros(2), np.zeros(3), 1.0, 0.0, np.zeros(8))
+
+
+def _run(observed_rate: float, seconds: int = 60, target: float = math.radians(30.0)):
+    """Steer with +10 deg of rudder (the model: toward the target) while the observed heading
+    moves at ``observed_rate`` (rad/s); return the times (s) of the verdicts."""
+    check = ProgressCheck(_ms(), I_PSI, window_s=20.0, every_s=5.0, tolerance=math.radians(3.0))
+    d = math.radians(10.0)
+    verdicts = []
+    for k in range(seconds):
+        psi = observed_rate * k
+        check.push(_snap(psi, d))
+        if check.check(target, psi):
+            verdicts.append(k)
+        check.sent(d)
+    return verdicts
+
+
+def test_a_heading_moving_away_while_the_model_promises_progress_is_a_verdict():
+    # the model says +10 deg of rudder turns toward +30 deg; the heading moves away at 0.5 deg/s
+    verdicts = _run(observed_rate=math.radians(-0.5))
+    assert verdicts, "no verdict"
+    assert verdicts[0] == 25  # window full at 20 s, checks at 20 and 25 s: two in a row
+
+
+def test_progress_as_predicted_or_a_slow_drift_is_no_verdict():
+    assert _run(observed_rate=math.radians(0.5)) == []  # progress, as the model says
+    assert _run(observed_rate=math.radians(-0.1)) == []  # away by 2 deg in 20 s: within tolerance
+
+
+def test_the_history_restarts_with_a_new_set_point():
+    check = ProgressCheck(_ms(), I_PSI, window_s=20.0, every_s=5.0, tolerance=math.radians(3.0))
+    for k in range(19):
+        check.push(_snap(-0.01 * k, 0.1))
+        check.sent(0.1)
+    check.reset()
+    check.push(_snap(-0.2, 0.1))
+    assert not check.check(math.radians(30.0), -0.2)  # window not full again
