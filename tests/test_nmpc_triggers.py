@@ -315,6 +315,15 @@ def _run_pair(tmp_path, *scenario, **kw):
     return st, first, second
 
 
+def _kept_by_the_rule(st, ruled, plain, counter: str) -> dict:
+    """Control lost without the rule and kept with it, which acted (``solver[counter]``
+    counts more of its actions than without it); returns the ruled run's float metrics."""
+    assert result_lost_control(plain, st.criteria)
+    assert not result_lost_control(ruled, st.criteria), ruled.messages
+    assert ruled.solver[counter] > plain.solver[counter]
+    return result_metrics(ruled)["float"]
+
+
 def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
     """Held-out scenario 92 (small waves, H 0.12 m; 0.23 m/s current on the float; 180 deg):
     with full positive rudder the float stalls near 100 deg for good.  The full-rudder
@@ -330,11 +339,7 @@ def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
         (0.214110004235808, 0.5658922510234372, 0.03208728277323086, 942864),
         (0.9804826216290744, 0.8391038187292489, 1.1379875079050477),
     )
-    assert result_lost_control(plain, st.criteria)
-    assert plain.solver["detours"] == 0
-    assert not result_lost_control(ruled, st.criteria), ruled.messages
-    assert ruled.solver["detours"] >= 1
-    m = result_metrics(ruled)["float"]
+    m = _kept_by_the_rule(st, ruled, plain, "detours")
     assert m["settling_time_s"] is not None and m["settling_time_s"] < 200.0
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
 
@@ -352,10 +357,7 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
         (1.3241904153298223, 0.2707934660617037, 0.03808575096432297, 797186),
         (1.0632226649325003, 1.099508671929239, 1.0430189257843572),
     )
-    assert result_lost_control(plain, st.criteria)
-    assert not result_lost_control(ruled, st.criteria), ruled.messages
-    assert ruled.solver["turn_switches"] >= 1
-    m = result_metrics(ruled)["float"]
+    m = _kept_by_the_rule(st, ruled, plain, "turn_switches")
     assert m["settling_time_s"] is not None
     assert m["overshoot_deg"] <= st.criteria.overshoot_deg  # the long way round is no overshoot
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
@@ -390,7 +392,7 @@ def test_a_rudder_the_model_has_reversed_is_caught_by_the_progress_check(tmp_pat
     progress check sees the model promise progress while the heading moves away, resets the
     EKF's model errors, and the NMPC keeps control; without it (``model_check_deg = 0``) the
     NMPC loses control, where the paper PID and the LQI keep it."""
-    st, checked, plain = _run_pair(
+    st, ruled, plain = _run_pair(
         tmp_path,
         (0.1125772141365614, 18.991355898186953, 305.4326551300449),
         (0.19761215455001177, 185.50567687999947, "both"),
@@ -399,11 +401,7 @@ def test_a_rudder_the_model_has_reversed_is_caught_by_the_progress_check(tmp_pat
         (1.2966384821009247, 1.136949489333753, 1.0955489116985233),
         other=("nmpc-no-progress-check", "model_check_deg = 0.0"),
     )
-    assert result_lost_control(plain, st.criteria)
-    assert plain.solver["model_resets"] == 0
-    assert not result_lost_control(checked, st.criteria), checked.messages
-    assert checked.solver["model_resets"] >= 1
-    m = result_metrics(checked)["float"]
+    m = _kept_by_the_rule(st, ruled, plain, "model_resets")
     assert m["settling_time_s"] is not None
     assert m["overshoot_deg"] <= st.criteria.overshoot_deg
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
@@ -423,6 +421,5 @@ def test_a_stalled_turn_whose_arrival_lies_beyond_the_horizon_holds_full_rudder(
         (1.0269328058972154, 0.3222506103374394, 0.03471679366634759, 658478),
         (1.1145406643600007, 1.2871041703818364, 1.073470574132751),
     )
-    assert result_lost_control(plain, st.criteria)
-    assert not result_lost_control(ruled, st.criteria), ruled.messages
-    assert ruled.solver["detours"] >= 1
+    m = _kept_by_the_rule(st, ruled, plain, "detours")
+    assert abs(m["steady_error_deg"]) < st.criteria.lost_control_error_deg
