@@ -402,6 +402,7 @@ def test_a_rudder_the_model_has_reversed_is_caught_by_the_progress_check(tmp_pat
         other=("nmpc-no-progress-check", "model_check_deg = 0.0"),
     )
     m = _kept_by_the_rule(st, ruled, plain, "model_resets")
+    assert any("progress check" in msg for msg in ruled.messages)  # the user is told when
     assert m["settling_time_s"] is not None
     assert m["overshoot_deg"] <= st.criteria.overshoot_deg
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg

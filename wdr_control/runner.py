@@ -67,7 +67,7 @@ def run_study(
         log(f"running {ctl.name} ({study.duration_s:g} s, dt {study.dt_s:g} s) ...")
         res = simulate(study, ctl, progress=progress(ctl.name) if progress else None)
         for msg in res.messages:
-            log(f"  {ctl.name}: {msg}")
+            log(f"  {msg}" if msg.startswith(f"{ctl.name}:") else f"  {ctl.name}: {msg}")
         results.append(res)
     metrics = clean_nan({"study": study.name, "controllers": {r.controller: _entry(r, study) for r in results}})
     with staged_dir(out) as tmp:

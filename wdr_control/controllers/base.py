@@ -100,5 +100,6 @@ class Controller:
         return None
 
     def messages(self) -> list[str]:
-        """Warnings in words (e.g. solver failures) reported after the run."""
+        """Warnings in words (e.g. solver failures) reported after the run, each starting with
+        the controller's name (``"nmpc: ..."``)."""
         return []

@@ -240,6 +240,7 @@ class NMPC(Controller):
         self._stalled_checks = 0  # turn checks in a row at which the turn was stalled
         self._stall_switched = False  # the way round was changed for a stall (once per set point)
         self._model_resets = 0
+        self._model_reset_times: list[float] = []  # s, the progress check's verdicts
         self.progress.reset()
         self.backup.reset()
 
@@ -416,6 +417,7 @@ class NMPC(Controller):
             est = self.estimator.estimate()
             self._w = None
             self._model_resets += 1
+            self._model_reset_times.append(meas.t_s)
         self._env[self._ie_share] = est.current_on_glider
         sp = self._setpoints(est, meas, setpoint)
         turned = self._turn_check(est, meas, sp)
@@ -535,5 +537,11 @@ class NMPC(Controller):
             out.append(
                 f"{self.name}: {self._failures} of {self._k} samples had no valid NMPC plan ({reasons}); "
                 f"the safe controller (LQI) steered in {self._safe_samples} samples"
+            )
+        if self._model_resets:
+            times = ", ".join(f"{t:.0f}" for t in self._model_reset_times)
+            out.append(
+                f"{self.name}: the progress check found the prediction model steering away from the set point "
+                f"and reset the EKF's model errors {self._model_resets} x (at t = {times} s)"
             )
         return out
