@@ -4,6 +4,8 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wdr_control.controllers.nmpc.progress_check import ProgressCheck, Snapshot
 
@@ -62,3 +64,22 @@ def test_the_history_restarts_with_a_new_set_point():
     check.reset()
     check.push(_snap(-0.2, 0.1))
     assert not check.check(math.radians(30.0), -0.2)  # window not full again
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    rudders=st.lists(st.floats(-0.52, 0.52), min_size=30, max_size=80),
+    target=st.floats(-math.pi, math.pi),
+    psi0=st.floats(-math.pi, math.pi),
+)
+def test_a_model_that_is_right_never_gives_a_verdict(rudders, target, psi0):
+    """Whatever the rudder does and wherever the set point is: when the heading moves
+    exactly as the prediction model says, the check never finds it steering the wrong way."""
+    rate = 0.05
+    check = ProgressCheck(_ms(rate), I_PSI, window_s=20.0, every_s=5.0, tolerance=math.radians(3.0))
+    psi, d_prev = psi0, 0.0
+    for d in rudders:
+        check.push(_snap(psi, d_prev))
+        assert not check.check(target, psi)
+        check.sent(d)
+        psi, d_prev = psi + rate * d, d
