@@ -239,7 +239,6 @@ class NMPC(Controller):
         self._check_err = math.inf  # |error| (rad) at the previous turn check
         self._stalled_checks = 0  # turn checks in a row at which the turn was stalled
         self._stall_switched = False  # the way round was changed for a stall (once per set point)
-        self._model_resets = 0
         self._model_reset_times: list[float] = []  # s, the progress check's verdicts
         self.progress.reset()
         self.backup.reset()
@@ -321,9 +320,9 @@ class NMPC(Controller):
             # stalled twice in a row, and every roll-out that arrives this way round arrives
             # beyond the plan's horizon (less the check period): the plan cannot see that
             # holding full rudder gets there, so the soonest such roll-out is flown
-            this_way = [(ro[s][0], s) for s in (1, -1) if ro[s][1] == way and math.isfinite(ro[s][0])]
-            if this_way and min(this_way)[0] > self.N * self.period_s - self.turn_check_every_s:
-                self._detour = min(this_way)[1]
+            soonest = min(((ro[s][0], s) for s in (1, -1) if ro[s][1] == way and math.isfinite(ro[s][0])), default=None)
+            if soonest and soonest[0] > self.N * self.period_s - self.turn_check_every_s:
+                self._detour = soonest[1]
                 self._detours += 1
         return False
 
@@ -416,7 +415,6 @@ class NMPC(Controller):
             self.estimator.reset_model_errors()
             est = self.estimator.estimate()
             self._w = None
-            self._model_resets += 1
             self._model_reset_times.append(meas.t_s)
         self._env[self._ie_share] = est.current_on_glider
         sp = self._setpoints(est, meas, setpoint)
@@ -515,7 +513,7 @@ class NMPC(Controller):
             "cold_restarts": self._retries,
             "turn_switches": self._turn_switches,
             "detours": self._detours,
-            "model_resets": self._model_resets,
+            "model_resets": len(self._model_reset_times),
             "safe_controller_samples": self._safe_samples,
             "build_s": float(self.build_s),
             "setup_s": float(self.setup_s),
@@ -538,10 +536,10 @@ class NMPC(Controller):
                 f"{self.name}: {self._failures} of {self._k} samples had no valid NMPC plan ({reasons}); "
                 f"the safe controller (LQI) steered in {self._safe_samples} samples"
             )
-        if self._model_resets:
+        if self._model_reset_times:
             times = ", ".join(f"{t:.0f}" for t in self._model_reset_times)
             out.append(
                 f"{self.name}: the progress check found the prediction model steering away from the set point "
-                f"and reset the EKF's model errors {self._model_resets} x (at t = {times} s)"
+                f"and reset the EKF's model errors {len(self._model_reset_times)} x (at t = {times} s)"
             )
         return out
