@@ -28,12 +28,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...numerics.angles import wrap_pi
 from .transcription import MultipleShooting
 
 
 def _error(target: float, psi: float) -> float:
     """|target - psi| wrapped to [0, pi] (rad)."""
-    return abs(math.remainder(target - psi, 2 * math.pi))
+    return abs(wrap_pi(target - psi))
 
 
 @dataclass

@@ -17,11 +17,8 @@ import math
 
 import numpy as np
 
+from ...numerics.angles import wrap_pi
 from .transcription import MultipleShooting
-
-
-def _wrap(a):
-    return (a + math.pi) % (2 * math.pi) - math.pi
 
 
 class TurnDirection:
@@ -66,7 +63,7 @@ class TurnDirection:
         psi0 = float(x0[self.i_psi])
         for side in (1, -1):
             psi = self.headings(x0, d_meas, side * self.ms.angle, current, dist, env, gain)
-            near = np.nonzero(np.abs(_wrap(target - psi)) < tolerance)[0]
+            near = np.nonzero(np.abs(wrap_pi(target - psi)) < tolerance)[0]
             out[side] = (math.inf, 0)
             if len(near) and np.isfinite(psi[: near[0] + 1]).all():
                 i = int(near[0])
