@@ -111,3 +111,30 @@ def test_a_step_into_a_non_finite_prediction_is_halved():
     assert ok and np.array_equal(w, w0)  # every later point refused: the finite start is kept
     assert len(points) == 2 + solver.backtracks
     solver.linearise = linearise
+
+
+def test_a_qp_step_just_outside_a_bound_is_put_on_it():
+    """DAQP reports "optimal" for steps a few 1e-6 rad outside a rudder bound the plan holds:
+    within ``limit_tolerance_rad`` such a step is put onto the bound; beyond it, it fails."""
+    study = dataclasses.replace(load_study(study_file("default")), duration_s=3.0)
+    ctl = make_controller(next(s for s in study.controllers if s.name == "nmpc"), study)
+    simulate(study, ctl)
+    solver, ms = ctl.qp_solver, ctl.ms
+    assert solver.feasibility_tol == ctl.limit_tol
+    w = ctl._w.copy()
+    w[ms.id] = ms.angle  # the whole plan at the +30 deg limit
+    qp_eval = solver._qp_eval
+    for outside, accepted in ((3e-6, True), (1e-2, False)):
+
+        def past_the_bound(outside=outside):
+            qp_eval()
+            solver._dd[:] = outside
+
+        solver._qp_eval = past_the_bound
+        solver.linearise(w, np.zeros(ms.npar))
+        dd, why = solver.qp_step(w, ms.angle)
+        if accepted:
+            assert why == "" and np.all(w[ms.id] + dd <= ms.angle)
+        else:
+            assert "violates its constraints by 0.01" in why
+    solver._qp_eval = qp_eval

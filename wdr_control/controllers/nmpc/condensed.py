@@ -195,8 +195,9 @@ class CondensedRTI:
             float(np.max(self._lba - (dd - np.concatenate([[0.0], dd[:-1]])))),
             float(np.max((dd - np.concatenate([[0.0], dd[:-1]])) - self._uba)),
         )
-        if viol > 1e-6:
+        if viol > self.feasibility_tol:
             return dd, self._status_of_violation(viol)
+        np.clip(dd, self._lbx, self._ubx, out=dd)  # a violation within the tolerance: onto the box
         return dd, ""
 
     def _status_of_violation(self, viol: float) -> str:
@@ -250,6 +251,10 @@ class CondensedRTI:
         return w, True, ""
 
     backtracks = 4
+    #: a QP solution may violate its bounds by this much (rad; the NMPC sets its
+    #: ``limit_tolerance_rad``): DAQP reports "optimal" for steps a few 1e-6 rad outside a
+    #: rudder bound held at the limit
+    feasibility_tol = 1e-6
 
     def _backtrack(self, w_prev: np.ndarray, w: np.ndarray, p: np.ndarray) -> np.ndarray | None:
         """The first of ``w_prev + (w - w_prev) / 2^i`` (i = 1 .. backtracks) whose
