@@ -361,10 +361,12 @@ def make_estimator(
     period_s: float,
     settings: EKFSettings | None = None,
     compile: bool = True,
+    substeps: int = 4,
 ):
-    """``"ekf"`` -> :class:`CurrentEKF`, ``"oracle"`` -> :class:`OracleEstimator`."""
+    """``"ekf"`` -> :class:`CurrentEKF` (``substeps`` RK4 steps per period), ``"oracle"`` ->
+    :class:`OracleEstimator`."""
     if kind == "ekf":
-        return CurrentEKF(pred, period_s, settings, compile=compile)
+        return CurrentEKF(pred, period_s, settings, substeps=substeps, compile=compile)
     if kind == "oracle":
         return OracleEstimator()
     raise ValueError(f"unknown estimator {kind!r} (expected 'ekf' or 'oracle')")

@@ -32,6 +32,7 @@ SOLVER_STATS = (
     "turn_switches",
     "detours",
     "model_resets",
+    "substeps",
 )
 #: the metrics.json entry flattened: one column each (missing: empty)
 METRIC_COLUMNS = (

@@ -61,8 +61,10 @@ import warnings
 import numpy as np
 
 from ...estimation import RIX, EKFSettings, PredictionModel, make_estimator
+from ...estimation.stiffness import fastest_mode, fastest_mode_along
 from ...model import ENV_IX
 from ...numerics import compile_cache
+from ...numerics.rk4 import rk4_stable_substeps
 from ...settings.toml_reader import TableReader
 from ..base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
 from ..lqi import LQI
@@ -76,6 +78,15 @@ from .turn_direction import TurnDirection
 SOLVERS = ("rti", "rti-qrqp", "ipopt")
 QP_SOLVERS = ("daqp", "qpoases")
 ESTIMATORS = ("ekf", "oracle")
+#: RK4 steps per period of the EKF's prediction (at least; raised in a fast sea)
+EKF_SUBSTEPS = 4
+#: the fastest mode is taken this many times faster than found (the roll-outs from rest
+#: without current do not visit every state a plan does) when the step counts are chosen
+SUBSTEP_MARGIN = 1.25
+#: while raised, the step count is checked against the plan every this many seconds and
+#: lowered when the plan's fastest mode, this many times faster, is stable with fewer
+SUBSTEP_RECHECK_S = 10.0
+SUBSTEP_LOWER_MARGIN = 1.6
 _IGNORED_KEYS = ("type", "name", "file", "class", "label", "description")
 #: physical envelope of a predicted state (reduced names; SI, rad): a plan outside it is invalid
 STATE_ENVELOPE = {"phi": 1.4, "theta": 1.4, "u": 3.0, "v": 3.0, "p": 3.0, "q": 3.0, "r_F": 1.0, "r_G": 1.0}
@@ -91,7 +102,9 @@ class NMPC(Controller):
     """Nonlinear MPC of the float or glider heading (settings: ``controllers/nmpc.toml``).
 
     Settings (all optional; SI units, rad):
-      period_s (1.0 s), horizon_steps (40), substeps (2), solver ("rti" condensed + dense QP
+      period_s (1.0 s), horizon_steps (40), substeps (2; the fewest RK4 steps per period),
+      stable_substeps (true: more steps, up to max_substeps (8), where the sea makes the
+      model's fastest mode outrun RK4; estimation.stiffness), solver ("rti" condensed + dense QP
       | "rti-qrqp" sparse QP by qrqp | "ipopt"), qp_solver ("daqp" | "qpoases"),
       sqp_iterations (1), initial_iterations (10), weight_heading (1/rad^2),
       weight_rudder_rate (1/rad^2), weight_rudder (1/rad^2), weight_yaw_rate (s^2/rad^2),
@@ -115,6 +128,10 @@ class NMPC(Controller):
         self.period_s = r.number("period_s", 1.0, positive=True, max=10.0, unit="s")
         self.N = r.integer("horizon_steps", 40, min=1, max=500)
         self.substeps = r.integer("substeps", 2, min=1, max=50)
+        #: raise the RK4 step counts of the prediction and of the EKF until RK4 is stable on
+        #: the prediction model's fastest mode in this sea (estimation.stiffness)
+        self.stable_substeps = r.boolean("stable_substeps", True)
+        self.max_substeps = r.integer("max_substeps", 8, min=1, max=50)
         self.solver = r.string("solver", "rti", choices=SOLVERS)
         self.qp_solver_name = r.string("qp_solver", "daqp", choices=QP_SOLVERS)
         self.sqp_iterations = r.integer("sqp_iterations", 1, min=1, max=100)
@@ -182,20 +199,20 @@ class NMPC(Controller):
         t0 = time.perf_counter()
         before = dict(compile_cache.LAST_BUILD_S)
         self.pred = PredictionModel(P, context.env_nominal, current_on_glider=self.current_on_glider)
-        self.estimator = make_estimator(self.estimator_kind, self.pred, self.period_s, ekf, compile=self.use_compile)
-        weights = CostWeights(self.w_h, self.w_dd, self.w_d, self.w_r, self.w_hT, self.w_rT)
-        limits = RudderLimits(P.rudder_max, P.rudder_rate_max * self.period_s)
-        #: the transcribed problem (multiple shooting)
-        self.ms = MultipleShooting(
-            self.pred, self.N, self.period_s, self.substeps, self._ipsi, self._ir, weights, limits
+        #: RK4 steps per period of the prediction and of the EKF (raised in a fast sea)
+        self.ekf_substeps = EKF_SUBSTEPS
+        #: the prediction model's fastest decaying mode in this sea (1/s; 0 when not sought)
+        self.fastest_mode = 0j
+        if self.stable_substeps:
+            self.substeps, self.ekf_substeps, self.fastest_mode = self._stable_substeps(P)
+        #: RK4 steps per period chosen at set-up (a run may raise ``substeps``, reset restores it)
+        self._substeps_setup = self.substeps
+        self.estimator = make_estimator(
+            self.estimator_kind, self.pred, self.period_s, ekf, compile=self.use_compile, substeps=self.ekf_substeps
         )
-        #: the solver of the transcribed problem
-        if self.solver == "rti":
-            self.qp_solver = CondensedRTI(self.ms, self.levenberg, self.use_compile, self.qp_solver_name)
-        elif self.solver == "rti-qrqp":
-            self.qp_solver = RTISolver(self.ms, self.levenberg, self.use_compile)
-        else:
-            self.qp_solver = IpoptSolver(self.ms)
+        self._weights = CostWeights(self.w_h, self.w_dd, self.w_d, self.w_r, self.w_hT, self.w_rT)
+        self._limits = RudderLimits(P.rudder_max, P.rudder_rate_max * self.period_s)
+        self._build_prediction(self.substeps)
         #: the full-rudder roll-outs that choose the way round
         self.turn = TurnDirection(self.ms, self._ipsi, self.turn_lookahead_s)
         #: predicted against observed progress toward the set point
@@ -211,6 +228,85 @@ class NMPC(Controller):
         #: seconds of fresh C compilation (0 when every artefact came from the cache)
         self.build_s = sum(v for k, v in compile_cache.LAST_BUILD_S.items() if before.get(k) != v)
         self.reset()
+
+    def _build_prediction(self, substeps: int) -> None:
+        """The transcription (``self.ms``) and its solver (``self.qp_solver``) with ``substeps``
+        RK4 steps per period (compiled once per count, cached); the turn and progress
+        roll-outs follow them."""
+        self.substeps = substeps
+        #: the transcribed problem (multiple shooting)
+        self.ms = MultipleShooting(
+            self.pred, self.N, self.period_s, substeps, self._ipsi, self._ir, self._weights, self._limits
+        )
+        #: the solver of the transcribed problem
+        if self.solver == "rti":
+            self.qp_solver = CondensedRTI(self.ms, self.levenberg, self.use_compile, self.qp_solver_name)
+            self.qp_solver.feasibility_tol = self.limit_tol
+        elif self.solver == "rti-qrqp":
+            self.qp_solver = RTISolver(self.ms, self.levenberg, self.use_compile)
+        else:
+            self.qp_solver = IpoptSolver(self.ms)
+        for part in (getattr(self, "turn", None), getattr(self, "progress", None)):
+            if part is not None:
+                part.use(self.ms)
+
+    def _fastest_along(self, w: np.ndarray, p: np.ndarray) -> complex:
+        """The prediction model's fastest decaying mode (1/s) at the states of the plan ``w``
+        with its rudder and the disturbances of the parameters ``p``."""
+        ms, nx = self.ms, self.ms.nx
+        gain, bias = 1.0 + float(p[-2]), float(p[nx + 3])
+        rudder = gain * (ms.rudder_plan(w) + bias)
+        return fastest_mode_along(
+            self.pred, w[ms.ix[:-1]].T, rudder, p[nx + 1 : nx + 3], p[nx + 4 : nx + 6], p[nx + 6 + self.N : -2]
+        )
+
+    def _adapt_substeps(self, w: np.ndarray, p: np.ndarray, failed: bool, t_s: float) -> None:
+        """The step count follows the plans (docs/nmpc.md, RK4 step count per sea state).
+        After a sample without a valid plan, when the model's fastest mode at the states of
+        the guess ``w`` outruns RK4 with the present count, raise it (at most
+        ``max_substeps``) for the samples that follow; while it is above the set-up count,
+        every ``SUBSTEP_RECHECK_S`` lower it again (not below the set-up count) when the
+        valid plan ``w`` needs fewer, with a wider margin (hysteresis)."""
+        if not self.stable_substeps or not np.isfinite(w).all():
+            return
+        if failed:
+            if self.substeps >= self.max_substeps:
+                return
+            lam = self._fastest_along(w, p)
+            n = rk4_stable_substeps([lam], self.period_s, SUBSTEP_MARGIN, self.substeps, self.max_substeps)
+        else:
+            if self.substeps == self._substeps_setup or t_s < self._substeps_since + SUBSTEP_RECHECK_S:
+                return
+            self._substeps_since = t_s
+            lam = self._fastest_along(w, p)
+            n = rk4_stable_substeps([lam], self.period_s, SUBSTEP_LOWER_MARGIN, self._substeps_setup, self.substeps)
+        if n == self.substeps:
+            return
+        t0, before = time.perf_counter(), dict(compile_cache.LAST_BUILD_S)
+        self._build_prediction(n)
+        self.setup_s += time.perf_counter() - t0
+        self.build_s += sum(v for k, v in compile_cache.LAST_BUILD_S.items() if before.get(k) != v)
+        self._substep_changes.append((t_s, n, lam))
+        self._substeps_since = t_s
+        if failed:
+            self._w = None
+
+    def _stable_substeps(self, P) -> tuple[int, int, complex]:
+        """(prediction RK4 steps, EKF RK4 steps, fastest mode): the configured counts raised
+        until RK4 is stable on the prediction model's fastest mode in this sea, made
+        ``SUBSTEP_MARGIN`` times faster, at most ``max_substeps`` (docs/nmpc.md, RK4 step
+        count per sea state)."""
+        lam = fastest_mode(self.pred, self.pred.env_nominal, P.rudder_max)
+        need = rk4_stable_substeps([lam], self.period_s, SUBSTEP_MARGIN, self.substeps, 1000)
+        if need > self.max_substeps:
+            warnings.warn(
+                f"{self.context.source}: key 'max_substeps': RK4 needs {need} steps per {self.period_s:g}-s "
+                f"period to stay stable on the prediction model's fastest mode in this sea ({lam.real:.1f} /s), "
+                f"more than max_substeps = {self.max_substeps}; the prediction may diverge",
+                stacklevel=3,
+            )
+        n_ekf = rk4_stable_substeps([lam], self.period_s, SUBSTEP_MARGIN, EKF_SUBSTEPS, 1000)
+        return min(need, self.max_substeps), n_ekf, lam
 
     # ----------------------------------------------------------------- running
     def reset(self) -> None:
@@ -240,6 +336,10 @@ class NMPC(Controller):
         self._stalled_checks = 0  # turn checks in a row at which the turn was stalled
         self._stall_switched = False  # the way round was changed for a stall (once per set point)
         self._model_reset_times: list[float] = []  # s, the progress check's verdicts
+        self._substep_changes: list[tuple[float, int, complex]] = []  # (s, new count, mode 1/s)
+        self._substeps_since = 0.0  # s, the last change or check of the step count
+        if self.substeps != self._substeps_setup:  # a run that raised them: back to the set-up count
+            self._build_prediction(self._substeps_setup)
         self.progress.reset()
         self.backup.reset()
 
@@ -465,6 +565,7 @@ class NMPC(Controller):
             self._fails_in_row, self._healthy_in_row = self._fails_in_row + 1, 0
             if self._fails_in_row >= self.fallback_after:
                 self._safe_active = True
+        self._adapt_substeps(w0 if w is None else w, p, not valid, meas.t_s)
         use_safe = self._safe_active or not valid
         if use_safe:
             cmd = safe_cmd
@@ -514,6 +615,7 @@ class NMPC(Controller):
             "turn_switches": self._turn_switches,
             "detours": self._detours,
             "model_resets": len(self._model_reset_times),
+            "substeps": self.substeps,
             "safe_controller_samples": self._safe_samples,
             "build_s": float(self.build_s),
             "setup_s": float(self.setup_s),
@@ -535,6 +637,12 @@ class NMPC(Controller):
             out.append(
                 f"{self.name}: {self._failures} of {self._k} samples had no valid NMPC plan ({reasons}); "
                 f"the safe controller (LQI) steered in {self._safe_samples} samples"
+            )
+        if self._substep_changes:
+            changes = ", ".join(f"{n} at t = {t:.0f} s ({lam.real:.1f} /s)" for t, n, lam in self._substep_changes)
+            out.append(
+                f"{self.name}: RK4 steps per period of the prediction changed with the model's fastest "
+                f"mode along the plans (set-up {self._substeps_setup}): {changes}"
             )
         if self._model_reset_times:
             times = ", ".join(f"{t:.0f}" for t in self._model_reset_times)

@@ -75,9 +75,14 @@ class ProgressCheck:
         self.i_psi, self.tolerance, self.in_a_row = i_psi, tolerance, in_a_row
         self.steps = max(1, round(window_s / ms.Ts))
         self.every = max(1, round(every_s / ms.Ts))
-        self._roll = ms.interval.mapaccum("nmpc_progress_rollout", self.steps)
+        self.use(ms)
         self._hist: deque = deque(maxlen=self.steps + 1)
         self.reset()
+
+    def use(self, ms: MultipleShooting) -> None:
+        """Roll out with the shooting interval of ``ms`` (the same period) from now on; the
+        history is kept."""
+        self._roll = ms.interval.mapaccum("nmpc_progress_rollout", self.steps)
 
     def reset(self) -> None:
         """Forget the history (a new set point, or after a verdict)."""

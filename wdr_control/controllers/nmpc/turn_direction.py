@@ -35,8 +35,13 @@ class TurnDirection:
     """
 
     def __init__(self, ms: MultipleShooting, i_psi: int, lookahead_s: float):
-        self.ms, self.i_psi = ms, i_psi
+        self.i_psi = i_psi
         self.steps = max(1, round(lookahead_s / ms.Ts))
+        self.use(ms)
+
+    def use(self, ms: MultipleShooting) -> None:
+        """Roll out with the shooting interval of ``ms`` (the same period) from now on."""
+        self.ms = ms
         self._roll = ms.interval.mapaccum("nmpc_turn_rollout", self.steps)
 
     def headings(self, x0, d_meas: float, full: float, current, dist, env, gain: float = 1.0) -> np.ndarray:

@@ -1,0 +1,197 @@
+"""RK4 step counts per sea state: the prediction model's fastest mode (the glider's yaw
+rate, damped in proportion to its speed through the water) decides how many RK4 steps per
+control period keep the NMPC's prediction and its EKF stable (docs/nmpc.md, "RK4 step
+count per sea state")."""
+
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from wdr_control.estimation import PredictionModel
+from wdr_control.estimation.stiffness import fastest_mode
+from wdr_control.metrics import result_lost_control
+from wdr_control.numerics.rk4 import rk4_amplification, rk4_stable_substeps
+from wdr_control.settings import Waves, load_study
+from wdr_control.simulation import make_controller, simulate, study_envs
+
+from .conftest import study_file
+
+#: H 0.50 m in 9.5-m waves drive the vehicle at up to ~0.85 m/s
+FAST_SEA = Waves(0.50, 9.5, math.radians(206.0))
+
+
+def test_rk4_amplification_bounds_the_real_axis_at_minus_2_785():
+    assert rk4_amplification(0.0) == 1.0
+    assert rk4_amplification(-2.7) < 1.0 < rk4_amplification(-2.8)
+    assert rk4_amplification(-1.0 + 2.0j) < 1.0  # damped oscillations are inside too
+
+
+def test_stable_substeps_of_a_known_mode():
+    # lambda = -9 /s over 1 s: h = 1/3 s gives z = -3 (|R| = 1.375), h = 1/4 s z = -2.25
+    assert rk4_stable_substeps([-9.0], 1.0) == 4
+    assert rk4_stable_substeps([-9.0], 1.0, minimum=6) == 6
+    assert rk4_stable_substeps([-9.0], 1.0, margin=1.25) == 5
+    assert rk4_stable_substeps([-9.0], 1.0, maximum=3) == 3
+    assert rk4_stable_substeps([0.5, 1j], 1.0) == 1  # modes that do not decay are left out
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-60.0, -1e-3), st.floats(-30.0, 30.0)).map(lambda t: complex(*t)),
+        min_size=1,
+        max_size=6,
+    ),
+    st.floats(0.05, 5.0),
+    st.integers(1, 4),
+)
+def test_stable_substeps_is_the_fewest_stable_count(lams, period, minimum):
+    n = rk4_stable_substeps(lams, period, minimum=minimum, maximum=10_000)
+    assert n >= minimum
+    assert all(rk4_amplification(period / n * lam) <= 1.0 for lam in lams)
+    if n > minimum:
+        assert any(rk4_amplification(period / (n - 1) * lam) > 1.0 for lam in lams)
+
+
+@pytest.fixture(scope="module")
+def default():
+    return load_study(study_file("default"))
+
+
+def _prediction(study):
+    _, env = study_envs(study, study.model)
+    return PredictionModel(study.model, env, 0.5), env
+
+
+def test_a_faster_sea_has_a_faster_mode(default):
+    pred, env_default = _prediction(default)
+    _, env_fast = _prediction(dataclasses.replace(default, waves=FAST_SEA))
+    slow = fastest_mode(pred, env_default, default.model.rudder_max)
+    fast = fastest_mode(pred, env_fast, default.model.rudder_max)
+    assert slow.real < 0.0 and fast.real < 0.0
+    assert abs(fast) > 2.0 * abs(slow)
+
+
+def _nmpc(study, **settings):
+    spec = next(s for s in study.controllers if s.name == "nmpc")
+    spec = dataclasses.replace(spec, settings={**spec.settings, "compile": False, **settings})
+    return make_controller(spec, study)
+
+
+def test_the_step_counts_follow_the_sea(default):
+    ctl = _nmpc(default)
+    assert (ctl.substeps, ctl.ekf_substeps) == (2, 4)  # the default sea keeps the configured counts
+    fast = dataclasses.replace(default, waves=FAST_SEA)
+    ctl = _nmpc(fast)
+    h = ctl.period_s / ctl.substeps
+    assert ctl.substeps >= 4 and ctl.ekf_substeps >= 4
+    assert rk4_amplification(h * ctl.fastest_mode) <= 1.0
+    assert ctl.stats()["substeps"] == ctl.substeps
+    assert _nmpc(fast, stable_substeps=False).substeps == 2
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ctl = _nmpc(fast, max_substeps=3)
+    assert ctl.substeps == 3
+    assert any("max_substeps" in str(w.message) for w in caught)
+
+
+FAST = """
+name = "fast-sea"
+duration_s = 200.0
+[waves]
+height_m = 0.50
+length_m = 9.5
+direction_deg = 206.0
+[current]
+speed_mps = 0.42
+direction_deg = 209.0
+acts_on = "float"
+[setpoint]
+heading_deg = 270.0
+[sensors]
+heading_std_deg = 1.1
+yaw_rate_std_deg_s = 0.9
+gps_velocity_std_mps = 0.006
+seed = 186322
+[plant.scale]
+"hydro.float.surge_quadratic_nsspmm" = 1.02
+"rudder.lift_slope_per_rad" = 0.91
+"vehicle.yaw_inertia_float_kgm2" = 1.9
+[[controllers]]
+name = "nmpc"
+config = "nmpc"
+[[controllers]]
+name = "nmpc-two-steps"
+config = "nmpc"
+stable_substeps = false
+"""
+
+
+def test_in_a_fast_sea_the_prediction_stays_valid(tmp_path):
+    """H 0.50 m (above the robustness sweep's 0.3 m), a 0.42 m/s current on the float and a
+    heavier float than the model's: with two RK4 steps per second the prediction diverges
+    and more than 1 % of the plans are rejected; with the counts chosen for the sea, none."""
+    p = tmp_path / "fast.toml"
+    p.write_text(FAST)
+    study = load_study(p)
+    auto, fixed = (simulate(study, spec) for spec in study.controllers)
+    assert fixed.solver["failures"] > 0.01 * fixed.solver["solves"]
+    assert auto.solver["failures"] <= 0.01 * auto.solver["solves"], auto.messages
+    assert auto.solver["substeps"] >= 4
+    assert not result_lost_control(auto, study.criteria)
+    assert np.isfinite(auto.columns["rudder_deg"]).all()
+
+
+CURRENT_AT_START = """
+name = "current-at-start"
+duration_s = 300.0
+[waves]
+height_m = 0.242
+length_m = 16.02
+direction_deg = 26.6
+[current]
+speed_mps = 0.2104
+direction_deg = 142.8
+acts_on = "both"
+[setpoint]
+heading_deg = 180.0
+[sensors]
+heading_std_deg = 0.267
+yaw_rate_std_deg_s = 0.564
+gps_velocity_std_mps = 0.0381
+seed = 637145
+[plant.scale]
+"hydro.float.surge_quadratic_nsspmm" = 1.0875
+"rudder.lift_slope_per_rad" = 1.2817
+"vehicle.yaw_inertia_float_kgm2" = 1.1824
+[[controllers]]
+name = "nmpc"
+config = "nmpc"
+[[controllers]]
+name = "nmpc-set-up-count"
+config = "nmpc"
+stable_substeps = false
+"""
+
+
+def test_the_step_count_follows_the_plans(tmp_path):
+    """Seed-13 scenario 75 of the robustness sweep (inside its ranges): the sea alone needs
+    2 steps, but in the first seconds the EKF's current estimate (0.39 m/s where 0.21 m/s
+    flows) drags the predicted glider through the water and the start-up plans diverge.
+    Raised after the first such plan and lowered again once the plans allow it, the count
+    keeps the failed plans to 1; held at 2, they are more than 1 %."""
+    p = tmp_path / "start.toml"
+    p.write_text(CURRENT_AT_START)
+    study = load_study(p)
+    adapt, fixed = (simulate(study, spec) for spec in study.controllers)
+    assert fixed.solver["failures"] > 0.01 * fixed.solver["solves"]
+    assert adapt.solver["failures"] <= 0.01 * adapt.solver["solves"], adapt.messages
+    text = " ".join(adapt.messages)
+    assert "RK4 steps per period of the prediction changed" in text and "(set-up 2): 3 at t = 2 s" in text
+    assert adapt.solver["substeps"] == 2  # back to the set-up count once the plans allow it
+    assert not result_lost_control(adapt, study.criteria)

@@ -1,0 +1,64 @@
+"""The prediction model's fastest mode in a sea state, and the RK4 step count it needs.
+
+The glider's yaw rate is damped by its hydrofoils and rudder in proportion to its speed
+through the water (paper Eqs. (21)-(23), the glider yaw equation of Eq. (6)): at 0.3 m/s its
+eigenvalue is near -4 /s, at 0.9 m/s near -14 /s.  RK4 is stable only while ``h lambda >=
+-2.785``, so a period of 1 s in 2 steps (h = 0.5 s) is stable below about 0.4 m/s, and in a
+sea that drives the vehicle faster the predicted state blows up (docs/nmpc.md, "RK4 step
+count per sea state").  :func:`fastest_mode` finds the model's fastest decaying mode in the
+sea state it will predict: the averaged model (Eq. (24)) is rolled out from rest with the
+rudder at 0 and at +-its limit, without current, and the eigenvalues of its Jacobian are
+taken along the way; :func:`~wdr_control.numerics.rk4.rk4_stable_substeps` turns that into a step count.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .prediction import PredictionModel
+
+#: roll-out length (s) and its own RK4 steps per second (stable to -44 /s)
+ROLLOUT_S = 150
+_ROLLOUT_STEPS_PER_S = 16
+
+
+def fastest_mode_along(pred: PredictionModel, X, rudder, current, yaw_bias, env) -> complex:
+    """The eigenvalue (1/s) of largest magnitude among the decaying modes of the prediction
+    model's Jacobian ``d xr_dot / d xr`` at the states ``X`` (nx x m; non-finite columns are
+    left out) with the rudder ``rudder`` (rad, m values or one), the current (north, east,
+    m/s), the yaw-acceleration biases (rad/s^2) and the environment ``env`` (ENV_NAMES);
+    0 when none decays."""
+    X = np.asarray(X, float)
+    X = X[:, np.isfinite(X).all(axis=0)]
+    nx, m = X.shape
+    if m == 0:
+        return 0j
+    rudder = np.broadcast_to(np.asarray(rudder, float).ravel(), (m,)) if np.ndim(rudder) else float(rudder)
+    jac = pred.f_jac.map(m)
+    A = np.array(jac(X, rudder, np.asarray(current, float), np.asarray(yaw_bias, float), np.asarray(env, float))[1])
+    eig = np.linalg.eigvals(A.reshape(nx, m, nx).transpose(1, 0, 2)).ravel()
+    eig = eig[np.isfinite(eig) & (eig.real < 0.0)]
+    return complex(eig[np.argmax(abs(eig))]) if eig.size else 0j
+
+
+def fastest_mode(pred: PredictionModel, env, rudder_max: float, duration_s: float = ROLLOUT_S) -> complex:
+    """The fastest decaying mode (1/s, :func:`fastest_mode_along`) along roll-outs from rest
+    (every state 0) of ``duration_s`` s with the rudder held at 0, ``+rudder_max`` and
+    ``-rudder_max`` (rad), no current and no biases, in the environment ``env`` (ENV_NAMES;
+    waves, mean thrust)."""
+    nx, n = pred.nx, int(duration_s)
+    x, d = ca.SX.sym("x", nx), ca.SX.sym("d")
+    e = ca.SX.sym("env", len(pred.env_nominal))
+    no_current = np.array([1e-7, 0.0])
+    x_next = pred.step_ramp(x, d, d, ca.DM(no_current), 1.0, _ROLLOUT_STEPS_PER_S, e)
+    roll = ca.Function("stiffness_step", [x, d, e], [x_next]).mapaccum(n)
+    env = np.asarray(env, float)
+    fastest = 0j
+    for rudder in (0.0, rudder_max, -rudder_max):
+        xs = np.hstack([np.zeros((nx, 1)), np.array(roll(np.zeros(nx), rudder, np.repeat(env.reshape(-1, 1), n, 1)))])
+        xs = xs[:, : np.cumprod(np.isfinite(xs).all(axis=0)).sum()]  # up to a first non-finite state
+        lam = fastest_mode_along(pred, xs, rudder, no_current, np.zeros(2), env)
+        if abs(lam) > abs(fastest):
+            fastest = lam
+    return fastest
