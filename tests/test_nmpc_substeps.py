@@ -132,19 +132,26 @@ stable_substeps = false
 """
 
 
+def _adapted_and_fixed(tmp_path, text: str):
+    """Run a study's two NMPC entries (step counts adapted, then held at 2); assert that
+    held at 2 more than 1 % of the samples have no valid plan, adapted at most 1 %, and that
+    the adapted NMPC keeps control.  Returns the adapted run."""
+    p = tmp_path / "study.toml"
+    p.write_text(text)
+    study = load_study(p)
+    adapted, fixed = (simulate(study, spec) for spec in study.controllers)
+    assert fixed.solver["failures"] > 0.01 * fixed.solver["solves"]
+    assert adapted.solver["failures"] <= 0.01 * adapted.solver["solves"], adapted.messages
+    assert not result_lost_control(adapted, study.criteria)
+    assert np.isfinite(adapted.columns["rudder_deg"]).all()
+    return adapted
+
+
 def test_in_a_fast_sea_the_prediction_stays_valid(tmp_path):
     """H 0.50 m (above the robustness sweep's 0.3 m), a 0.42 m/s current on the float and a
     heavier float than the model's: with two RK4 steps per second the prediction diverges
     and more than 1 % of the plans are rejected; with the counts chosen for the sea, none."""
-    p = tmp_path / "fast.toml"
-    p.write_text(FAST)
-    study = load_study(p)
-    auto, fixed = (simulate(study, spec) for spec in study.controllers)
-    assert fixed.solver["failures"] > 0.01 * fixed.solver["solves"]
-    assert auto.solver["failures"] <= 0.01 * auto.solver["solves"], auto.messages
-    assert auto.solver["substeps"] >= 4
-    assert not result_lost_control(auto, study.criteria)
-    assert np.isfinite(auto.columns["rudder_deg"]).all()
+    assert _adapted_and_fixed(tmp_path, FAST).solver["substeps"] >= 4
 
 
 CURRENT_AT_START = """
@@ -185,13 +192,7 @@ def test_the_step_count_follows_the_plans(tmp_path):
     flows) drags the predicted glider through the water and the start-up plans diverge.
     Raised after the first such plan and lowered again once the plans allow it, the count
     keeps the failed plans to 1; held at 2, they are more than 1 %."""
-    p = tmp_path / "start.toml"
-    p.write_text(CURRENT_AT_START)
-    study = load_study(p)
-    adapt, fixed = (simulate(study, spec) for spec in study.controllers)
-    assert fixed.solver["failures"] > 0.01 * fixed.solver["solves"]
-    assert adapt.solver["failures"] <= 0.01 * adapt.solver["solves"], adapt.messages
-    text = " ".join(adapt.messages)
+    adapted = _adapted_and_fixed(tmp_path, CURRENT_AT_START)
+    text = " ".join(adapted.messages)
     assert "RK4 steps per period of the prediction changed" in text and "(set-up 2): 3 at t = 2 s" in text
-    assert adapt.solver["substeps"] == 2  # back to the set-up count once the plans allow it
-    assert not result_lost_control(adapt, study.criteria)
+    assert adapted.solver["substeps"] == 2  # back to the set-up count once the plans allow it
