@@ -1,15 +1,16 @@
 """The prediction model's fastest mode in a sea state, and the RK4 step count it needs.
 
-The glider's yaw rate is damped by its hydrofoils and rudder in proportion to its speed
-through the water (paper Eqs. (21)-(23), the glider yaw equation of Eq. (6)): at 0.3 m/s its
-eigenvalue is near -4 /s, at 0.9 m/s near -14 /s.  RK4 is stable only while ``h lambda >=
--2.785``, so a period of 1 s in 2 steps (h = 0.5 s) is stable below about 0.4 m/s, and in a
-sea that drives the vehicle faster the predicted state blows up (docs/nmpc.md, "RK4 step
-count per sea state").  :func:`fastest_mode` finds the model's fastest decaying mode in the
-sea state it will predict: the averaged model (Eq. (24)) is rolled out from rest with the
-rudder at 0 and at +-its limit, without current, and the eigenvalues of its Jacobian are
-taken along the way; :func:`~wdr_control.numerics.rk4.rk4_stable_substeps` turns that into a step count.
-"""
+The glider's yaw rate is damped by its rudder (paper Eqs. (44)-(45), ``rudder_forces``) and
+its hydrofoils and hull (the Ref. [26] closure, ``glider_forces``) in proportion to its
+speed through the water: at 0.3 m/s the mode's eigenvalue is near -4 /s, at 0.9 m/s near
+-14 /s.  RK4 is stable only while ``h lambda >= -2.785``, so a period of 1 s in 2 steps
+(h = 0.5 s) is stable below about 0.4 m/s, and in a sea that drives the vehicle faster the
+predicted state blows up (docs/nmpc.md, "RK4 step count per sea state and per plan").
+:func:`fastest_mode` finds the model's fastest decaying mode in the sea state it will
+predict: the wave-averaged model (docs/model.md, "Variants") is rolled out from rest
+with the rudder at 0 and at +-its limit, without current, and the eigenvalues of its
+Jacobian are taken along the way (:func:`fastest_mode_along`);
+:func:`~wdr_control.numerics.rk4.rk4_stable_substeps` turns that into a step count."""
 
 from __future__ import annotations
 

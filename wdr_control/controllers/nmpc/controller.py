@@ -252,7 +252,9 @@ class NMPC(Controller):
 
     def _fastest_along(self, w: np.ndarray, p: np.ndarray) -> complex:
         """The prediction model's fastest decaying mode (1/s) at the states of the plan ``w``
-        with its rudder and the disturbances of the parameters ``p``."""
+        with its rudder and the disturbances of the parameters ``p`` (the float
+        yaw-response error ``j`` is left out: it scales the float's yaw row, not the
+        glider's fast mode)."""
         ms, nx = self.ms, self.ms.nx
         gain, bias = 1.0 + float(p[-2]), float(p[nx + 3])
         rudder = gain * (ms.rudder_plan(w) + bias)
