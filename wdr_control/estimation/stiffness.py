@@ -17,11 +17,18 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..numerics.memo import memo
 from .prediction import PredictionModel
 
 #: roll-out length (s) and its own RK4 steps per second (stable to -44 /s)
 ROLLOUT_S = 150
 _ROLLOUT_STEPS_PER_S = 16
+
+
+@memo(16)
+def _jacobian_map(pred: PredictionModel, m: int) -> ca.Function:
+    """``pred.f_jac`` mapped over ``m`` states (built once per model and length)."""
+    return pred.f_jac.map(m)
 
 
 def fastest_mode_along(pred: PredictionModel, X, rudder, current, yaw_bias, env) -> complex:
@@ -36,8 +43,8 @@ def fastest_mode_along(pred: PredictionModel, X, rudder, current, yaw_bias, env)
     if m == 0:
         return 0j
     rudder = np.broadcast_to(np.asarray(rudder, float).ravel(), (m,)) if np.ndim(rudder) else float(rudder)
-    jac = pred.f_jac.map(m)
-    A = np.array(jac(X, rudder, np.asarray(current, float), np.asarray(yaw_bias, float), np.asarray(env, float))[1])
+    args = (np.asarray(current, float), np.asarray(yaw_bias, float), np.asarray(env, float))
+    A = np.array(_jacobian_map(pred, m)(X, rudder, *args)[1])
     eig = np.linalg.eigvals(A.reshape(nx, m, nx).transpose(1, 0, 2)).ravel()
     eig = eig[np.isfinite(eig) & (eig.real < 0.0)]
     return complex(eig[np.argmax(abs(eig))]) if eig.size else 0j
