@@ -9,7 +9,7 @@
 * :class:`OracleEstimator` -- true state and current, for comparison.
 """
 
-from .ekf import CurrentEKF, EKFSettings, Estimate, OracleEstimator, make_estimator
+from .ekf import EKF_SUBSTEPS, CurrentEKF, EKFSettings, Estimate, OracleEstimator, make_estimator
 from .prediction import MEAS_NAMES, REDUCED_NAMES, RIX, PredictionModel, reduce_state
 
 __all__ = [
@@ -22,5 +22,6 @@ __all__ = [
     "Estimate",
     "EKFSettings",
     "make_estimator",
+    "EKF_SUBSTEPS",
     "reduce_state",
 ]

@@ -123,6 +123,10 @@ class EKFSettings:
     max_noise_ratio: float = 5.0  # the estimated noise std is at most this times the assumed
 
 
+#: RK4 steps per period of the EKF's prediction (the NMPC raises it in a fast sea)
+EKF_SUBSTEPS = 4
+
+
 class CurrentEKF:
     """EKF on the prediction model augmented with the current and the yaw biases.
 
@@ -135,7 +139,7 @@ class CurrentEKF:
         pred: PredictionModel,
         period_s: float,
         settings: EKFSettings | None = None,
-        substeps: int = 4,
+        substeps: int = EKF_SUBSTEPS,
         compile: bool = True,
     ):
         self.pred = pred
@@ -361,7 +365,7 @@ def make_estimator(
     period_s: float,
     settings: EKFSettings | None = None,
     compile: bool = True,
-    substeps: int = 4,
+    substeps: int = EKF_SUBSTEPS,
 ):
     """``"ekf"`` -> :class:`CurrentEKF` (``substeps`` RK4 steps per period), ``"oracle"`` ->
     :class:`OracleEstimator`."""

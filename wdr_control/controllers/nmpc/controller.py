@@ -60,7 +60,7 @@ import warnings
 
 import numpy as np
 
-from ...estimation import RIX, EKFSettings, PredictionModel, make_estimator
+from ...estimation import EKF_SUBSTEPS, RIX, EKFSettings, PredictionModel, make_estimator
 from ...estimation.stiffness import fastest_mode, fastest_mode_along
 from ...model import ENV_IX
 from ...numerics import compile_cache
@@ -78,8 +78,6 @@ from .turn_direction import TurnDirection
 SOLVERS = ("rti", "rti-qrqp", "ipopt")
 QP_SOLVERS = ("daqp", "qpoases")
 ESTIMATORS = ("ekf", "oracle")
-#: RK4 steps per period of the EKF's prediction (at least; raised in a fast sea)
-EKF_SUBSTEPS = 4
 #: the fastest mode is taken this many times faster than found (the roll-outs from rest
 #: without current do not visit every state a plan does) when the step counts are chosen
 SUBSTEP_MARGIN = 1.25
@@ -269,15 +267,17 @@ class NMPC(Controller):
         ``max_substeps``) for the samples that follow; while it is above the set-up count,
         every ``SUBSTEP_RECHECK_S`` lower it again (not below the set-up count) when the
         valid plan ``w`` needs fewer, with a wider margin (hysteresis)."""
-        if not self.stable_substeps or not np.isfinite(w).all():
+        if not self.stable_substeps:
             return
         if failed:
-            if self.substeps >= self.max_substeps:
+            if self.substeps >= self.max_substeps or not np.isfinite(w).all():
                 return
             lam = self._fastest_along(w, p)
             n = rk4_stable_substeps([lam], self.period_s, SUBSTEP_MARGIN, self.substeps, self.max_substeps)
         else:
             if self.substeps == self._substeps_setup or t_s < self._substeps_since + SUBSTEP_RECHECK_S:
+                return  # the common case: nothing to check this sample
+            if not np.isfinite(w).all():
                 return
             self._substeps_since = t_s
             lam = self._fastest_along(w, p)
