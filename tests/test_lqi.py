@@ -38,3 +38,55 @@ def test_lqi_margins_and_closed_loop_paper_scenario():
     assert abs(met["steady_error_deg"]) < 0.5
     tail = c["t_s"] > 300
     assert np.max(np.abs(c["psi_float_deg"][tail] - 30.0)) < 2.0
+
+
+def _lq_cost(design, gains, steps=400, change_at=100, dr=0.5):
+    """LQ cost of the LQI's augmented linear design model (state relative to the set point)
+    through one set-point change of ``dr`` rad at sample ``change_at``, with the preview
+    feed-forward ``gains`` (the disturbance -E dr enters at the change)."""
+    Aa, Ba, Q, R = design.Aa, design.Ba, design.Qa, design.r_rudder
+    K = np.hstack([design.Kx, [[design.Kz]]])
+    E = np.zeros(Aa.shape[0])
+    E[[design.states.index("psi_F"), design.states.index("psi_G")]] = 1.0
+    delta_r = np.zeros(steps + len(gains) + 1)
+    delta_r[change_at] = dr  # r[k + 1] - r[k] at k + 1 = change_at
+    a, cost = np.zeros(Aa.shape[0]), 0.0
+    for k in range(steps):
+        u = float(-(K @ a)[0] + gains @ delta_r[k + 1 : k + 1 + len(gains)])
+        cost += float(a @ Q @ a) + R * u * u
+        a = Aa @ a + Ba[:, 0] * u - E * delta_r[k + 1]
+    return cost
+
+
+def test_lqi_preview_gains_are_the_lq_optimum():
+    """The preview feed-forward is the LQ-optimal answer to a set-point change it sees ahead:
+    on the design model it lowers the LQI's own cost below no preview and below the same gains
+    scaled by 0.8 or 1.2 (a local check of optimality); the gains fade with the distance."""
+    st = load_study(study_file("step_schedule"))
+    design = make_controller(_spec(), st).design
+    g = design.preview_gains(120)
+    assert abs(g[-1]) < 0.05 * abs(g[0])
+    best = _lq_cost(design, g)
+    assert best < 0.9 * _lq_cost(design, np.zeros(0))
+    for scale in (0.8, 1.2):
+        assert best < _lq_cost(design, scale * g)
+
+
+def test_lqi_uses_the_studys_preview():
+    """With [setpoint] preview_s = 40 s the LQI reports 40 s of preview and answers the
+    step-schedule's later changes sooner (per-step IAE over the same windows, from 40 s
+    before each change, at least 40 % lower); with 0 it has none."""
+    import dataclasses
+
+    from wdr_control.metrics import step_metrics
+
+    st = load_study(study_file("step_schedule"))
+    out = {}
+    for preview in (0.0, 40.0):
+        s = dataclasses.replace(st, setpoint=dataclasses.replace(st.setpoint, preview_s=40.0 if preview else 0.0))
+        res = simulate(s, make_controller(_spec(), s))
+        assert res.preview_s == preview
+        c = res.columns
+        out[preview] = step_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"], res.change_times, 40.0)
+    for i in (1, 2):  # the changes at 200 s and 400 s (the first is at t = 0: nothing to see ahead)
+        assert out[40.0][i]["iae_deg_s"] < 0.6 * out[0.0][i]["iae_deg_s"], (i, out)

@@ -16,6 +16,11 @@ The controlled heading is the study's set-point target (``[setpoint] target``, "
 Settings (``controllers/lqi.toml``): period_s, target, q_heading, q_difference, q_rate,
 q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg.
 
+Preview: with the study's ``[setpoint] preview_s`` > 0 the LQI adds the LQ-optimal
+feed-forward of the set-point changes it can see within that time (``Setpoint.known``;
+:meth:`~wdr_control.controllers.lqi_design.LQIDesign.preview_gains`), as the NMPC plans with
+them; without preview (the default) nothing changes.
+
 The LQI is also the NMPC's safe controller (:meth:`LQI.follow` keeps it ready to take
 over without a bump while another controller's command is applied).
 """
@@ -61,6 +66,12 @@ class LQI(Controller):
         self.rate_step = P.rudder_rate_max * self.period_s
         self.iF = self.design.states.index("psi_F")
         self.iG = self.design.states.index("psi_G")
+        sp = context.setpoint
+        #: how far ahead this controller uses the schedule (s): the study's preview
+        self.preview_s = float(sp.preview_s) if sp is not None else 0.0
+        steps = int(round(self.preview_s / self.period_s))
+        #: feed-forward gains of the set-point changes 1 .. steps periods ahead (rad/rad)
+        self.preview_gains = self.design.preview_gains(steps) if steps > 0 else np.zeros(0)
         self.reset()
 
     def reset(self) -> None:
@@ -114,7 +125,7 @@ class LQI(Controller):
         x_hat = self.x_pred + d.M @ (y - d.C @ self.x_pred)
         psi = self._heading(meas)
         ref = psi + wrap_pi(setpoint.at(meas.t_s) - psi)
-        self._u_free = self._unintegrated(x_hat, ref)
+        self._u_free = self._unintegrated(x_hat, ref) + self._feedforward(setpoint, meas.t_s, ref)
         u = self._u_free - d.Kz * self.z
         cmd = max(-self.limit, min(self.limit, u))
         err = psi - ref
@@ -123,6 +134,16 @@ class LQI(Controller):
         self._x_hat = x_hat
         self._predict(x_hat, meas.rudder, cmd)
         return cmd
+
+    def _feedforward(self, setpoint: Setpoint, t_s: float, ref: float) -> float:
+        """The preview feed-forward (rad): the gains times the set-point changes ahead, the set
+        points unwrapped from ``ref`` (0 without preview)."""
+        n = len(self.preview_gains)
+        if n == 0:
+            return 0.0
+        ahead = setpoint.known(t_s, t_s + self.period_s * np.arange(1, n + 1))
+        r = ref + np.unwrap(np.concatenate([[0.0], wrap_pi(np.asarray(ahead, float) - ref)]))
+        return float(self.preview_gains @ np.diff(r))
 
     def _predict(self, x_hat: np.ndarray, delta0: float, cmd: float) -> None:
         """Filter prediction with the rudder the actuator delivers over the next period

@@ -8,6 +8,13 @@ Gains: ``dlqr`` on the augmented system, weights Q = diag over (psi_c error,
 psi_G - psi_F, r_F, r_G, z) and R on the rudder.  State estimate: steady-state Kalman
 filter (current-estimator form) from the four yaw measurements psi_F, psi_G, r_F, r_G.
 All in SI/rad.
+
+Preview (:meth:`LQIDesign.preview_gains`): the LQI regulates the state relative to the set
+point, so a set-point change ``dr`` between two samples enters that state as the known
+disturbance ``-E dr`` (``E``: 1 on both headings).  The LQ-optimal answer to a known future
+disturbance sequence adds ``sum_j G_j dr[k+j+1]`` to the command, ``G_j = (R + B'SB)^-1 B'
+(A_c')^j S E`` with ``S`` the Riccati solution and ``A_c = A - BK`` (preview control of
+Tomizuka; the same cost, so without a change ahead nothing changes).
 """
 
 from __future__ import annotations
@@ -49,6 +56,28 @@ class LQIDesign:
     states: tuple[str, ...]
     trim: Trim
     controlled: str = "psi_F"  # the integrated heading (psi_F or psi_G)
+    #: augmented (with the error integral) sampled model, its Riccati solution and rudder weight
+    Aa: np.ndarray | None = None
+    Ba: np.ndarray | None = None
+    Qa: np.ndarray | None = None
+    S: np.ndarray | None = None
+    r_rudder: float = 1.0
+
+    def preview_gains(self, steps: int) -> np.ndarray:
+        """``G_j`` (rad of rudder per rad of set-point change ``j + 1`` periods ahead, ``j =
+        0 .. steps - 1``) of the LQ-optimal set-point feed-forward (module docstring)."""
+        Aa, Ba, S = self.Aa, self.Ba, self.S
+        K = np.hstack([self.Kx, [[self.Kz]]])
+        Ac = Aa - Ba @ K
+        E = np.zeros(Aa.shape[0])
+        E[[self.states.index("psi_F"), self.states.index("psi_G")]] = 1.0
+        scale = 1.0 / float(self.r_rudder + (Ba.T @ S @ Ba)[0, 0])
+        out = np.zeros(steps)
+        v = S @ E  # (A_c')^j S E
+        for j in range(steps):
+            out[j] = scale * float(Ba[:, 0] @ v)
+            v = Ac.T @ v
+        return out
 
     def compensator(self) -> control.StateSpace:
         """Discrete compensator y -> u (reference 0), state [x_hat_pred; z]."""
@@ -111,10 +140,26 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "ps
     Q[irF, irF] += w.q_rate
     Q[irG, irG] += w.q_rate
     Q[n, n] += w.q_integral
-    K, _, _ = control.dlqr(Aa, Ba, Q, np.array([[w.r_rudder]]))
+    K, S, _ = control.dlqr(Aa, Ba, Q, np.array([[w.r_rudder]]))
     K = np.asarray(K)
     Qn = (w.process_std**2) * (Bd @ Bd.T) + 1e-8 * np.eye(n)
     Rn = np.diag([w.meas_heading_std_rad**2] * 2 + [w.meas_rate_std_rads**2] * 2)
     Pn = sla.solve_discrete_are(Ad.T, C.T, Qn, Rn)
     M = Pn @ C.T @ np.linalg.inv(C @ Pn @ C.T + Rn)
-    return LQIDesign(period_s, Ad, Bd, C, K[:, :n], float(K[0, n]), M, LATERAL_STATES, trim, controlled)
+    return LQIDesign(
+        period_s,
+        Ad,
+        Bd,
+        C,
+        K[:, :n],
+        float(K[0, n]),
+        M,
+        LATERAL_STATES,
+        trim,
+        controlled,
+        Aa=Aa,
+        Ba=Ba,
+        Qa=Q,
+        S=np.asarray(S),
+        r_rudder=w.r_rudder,
+    )
