@@ -71,7 +71,7 @@ class LQI(Controller):
         self.preview_s = float(sp.preview_s) if sp is not None else 0.0
         steps = int(round(self.preview_s / self.period_s))
         #: feed-forward gains of the set-point changes 1 .. steps periods ahead (rad/rad)
-        self.preview_gains = self.design.preview_gains(steps) if steps > 0 else np.zeros(0)
+        self.feedforward_gains = self.design.preview_gains(steps) if steps > 0 else np.zeros(0)
         self.reset()
 
     def reset(self) -> None:
@@ -138,12 +138,12 @@ class LQI(Controller):
     def _feedforward(self, setpoint: Setpoint, t_s: float, ref: float) -> float:
         """The preview feed-forward (rad): the gains times the set-point changes ahead, the set
         points unwrapped from ``ref`` (0 without preview)."""
-        n = len(self.preview_gains)
+        n = len(self.feedforward_gains)
         if n == 0:
             return 0.0
         ahead = setpoint.known(t_s, t_s + self.period_s * np.arange(1, n + 1))
         r = ref + np.unwrap(np.concatenate([[0.0], wrap_pi(np.asarray(ahead, float) - ref)]))
-        return float(self.preview_gains @ np.diff(r))
+        return float(self.feedforward_gains @ np.diff(r))
 
     def _predict(self, x_hat: np.ndarray, delta0: float, cmd: float) -> None:
         """Filter prediction with the rudder the actuator delivers over the next period
