@@ -70,8 +70,14 @@ class LQI(Controller):
         #: how far ahead this controller uses the schedule (s): the study's preview
         self.preview_s = float(sp.preview_s) if sp is not None else 0.0
         steps = int(round(self.preview_s / self.period_s))
-        #: feed-forward gains of the set-point changes 1 .. steps periods ahead (rad/rad)
-        self.feedforward_gains = self.design.preview_gains(steps) if steps > 0 else np.zeros(0)
+        #: feed-forward gains of the set-point changes 1 .. n periods ahead (rad/rad), up to the
+        #: preview and no further than they matter (1e-4 of the largest: a long preview costs
+        #: no more per sample than the closed loop's memory)
+        gains = self.design.preview_gains(steps) if steps > 0 else np.zeros(0)
+        if len(gains):
+            big = np.nonzero(np.abs(gains) > 1e-4 * np.max(np.abs(gains)))[0]
+            gains = gains[: big[-1] + 1]
+        self.feedforward_gains = gains
         self.reset()
 
     def reset(self) -> None:
