@@ -274,3 +274,27 @@ def test_lost_control_definition():
     psi3[(t >= 130) & (t < 180)] = 0.0  # off for 50 s only
     assert not lost_control(t, psi3, sp, (0.0,))
     assert not math.isnan(float(lost_control(t, psi, sp, (0.0, 100.0))))
+
+
+def test_table_shows_no_reach_counts_when_nothing_was_assessed():
+    """A sweep of set-point schedules is not assessed by the reach instrument: the table shows
+    "-" for "pass where reachable" and "lost not forced", not "0 of 0" and 0."""
+    from wdr_control.cli.sweep import format_table
+
+    def summary(not_assessed):
+        c = {
+            "runs": 2,
+            "preview_s": 0.0,
+            "pass_rate": 0.5,
+            "passed_where_reachable": 1,
+            "reachable_runs": 0 if not_assessed else 2,
+            "lost_control": 1,
+            "lost_control_rate": 0.5,
+            "lost_control_not_forced": 0,
+            "iae_deg_s": {"p50": 1.0, "p90": 2.0, "max": 3.0},
+        }
+        return {"scenarios": 2, "controllers": {"x": c}, "reach": {"not_assessed": [0, 1] if not_assessed else []}}
+
+    row = format_table(summary(True)).splitlines()[-1].split()
+    assert row[3:6] == ["50", "%", "-"] and row[9] == "-", row  # pass rate, where reachable; not forced
+    assert "1 of 2" in format_table(summary(False))

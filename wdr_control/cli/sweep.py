@@ -135,6 +135,9 @@ def format_table(summary: dict) -> str:
     def f(v, p=0):
         return "-" if v is None else f"{v:.{p}f}"
 
+    reach = summary.get("reach") or {}
+    # no scenario assessed by the reach instrument (set-point schedules): its two columns are "-"
+    unassessed = bool(reach.get("not_assessed")) and len(reach["not_assessed"]) >= summary.get("scenarios", 0)
     for name, c in summary["controllers"].items():
         i = c["iae_deg_s"]
         rows.append(
@@ -143,9 +146,9 @@ def format_table(summary: dict) -> str:
                 f(c.get("preview_s") or 0.0),
                 str(c["runs"]),
                 "-" if c["pass_rate"] is None else f"{c['pass_rate'] * 100:.0f} %",
-                f"{c.get('passed_where_reachable', '-')} of {c.get('reachable_runs', '-')}",
+                "-" if unassessed else f"{c.get('passed_where_reachable', '-')} of {c.get('reachable_runs', '-')}",
                 f"{c['lost_control']} ({f((c['lost_control_rate'] or 0) * 100)} %)",
-                str(c.get("lost_control_not_forced", "-")),
+                "-" if unassessed else str(c.get("lost_control_not_forced", "-")),
                 f(i["p50"]),
                 f(i["p90"]),
                 f(i["max"]),
