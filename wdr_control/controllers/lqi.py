@@ -74,9 +74,8 @@ class LQI(Controller):
         #: preview and no further than they matter (1e-4 of the largest: a long preview costs
         #: no more per sample than the closed loop's memory)
         gains = self.design.preview_gains(steps) if steps > 0 else np.zeros(0)
-        if len(gains):
-            big = np.nonzero(np.abs(gains) > 1e-4 * np.max(np.abs(gains)))[0]
-            gains = gains[: big[-1] + 1]
+        big = np.nonzero(np.abs(gains) > 1e-4 * np.max(np.abs(gains), initial=0.0))[0]
+        gains = gains[: big[-1] + 1] if len(big) else np.zeros(0)
         self.feedforward_gains = gains
         self.reset()
 

@@ -56,7 +56,7 @@ class LQIDesign:
     states: tuple[str, ...]
     trim: Trim
     controlled: str = "psi_F"  # the integrated heading (psi_F or psi_G)
-    #: augmented (with the error integral) sampled model, its Riccati solution and rudder weight
+    #: the augmented (with the error integral) sampled model, its LQ weights and Riccati solution
     Aa: np.ndarray | None = None
     Ba: np.ndarray | None = None
     Qa: np.ndarray | None = None
