@@ -168,6 +168,7 @@ class CurrentEKF:
         H = ca.jacobian(y, zh)
         hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
+        self._Qd_full = self._Qd.copy()
         self._predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
         self._meas = compile_function(hn) if compile else hn
         s = self.s
@@ -248,6 +249,12 @@ class CurrentEKF:
         self.P = np.diag(p0**2)
         self._delta_prev = meas.rudder
         self._update(meas)
+
+    def scale_disturbance_walks(self, scale: float) -> None:
+        """Random walks of the disturbance states (current, yaw biases, m, k, j) at ``scale``
+        times their settings' intensity (1: as set)."""
+        self._Qd = self._Qd_full.copy()
+        self._Qd[10:, 10:] *= scale**2
 
     def reset_model_errors(self) -> None:
         """Put the model-error states (the current's share on the glider ``m``, the rudder

@@ -45,6 +45,10 @@
      moved away by more, at two checks in a row, the model has the rudder's effect wrong:
      the EKF's model-error states (share, rudder and float-response errors) go back to
      their priors and the plan starts cold.
+  7. holding: while the estimated heading error has stayed within 2 deg for
+     ``hold_after_s``, the EKF's disturbance random walks (current, yaw biases, share,
+     rudder and float-response errors) run at ``hold_walk_scale`` of their intensity; above
+     3 deg of error or at a set-point change they run as set again.
 
   The safe controller is the LQI (:class:`~wdr_control.controllers.lqi.LQI`) at the
   NMPC's period on the same design model, run every sample and kept bumpless
@@ -78,6 +82,10 @@ from .turn_direction import TurnDirection
 SOLVERS = ("rti", "rti-qrqp", "ipopt")
 QP_SOLVERS = ("daqp", "qpoases")
 ESTIMATORS = ("ekf", "oracle")
+#: holding (deg): the estimated error within HOLD_BAND_DEG for hold_after_s slows the EKF's
+#: disturbance random walks, above RELEASE_BAND_DEG they run as set again
+HOLD_BAND_DEG = 2.0
+RELEASE_BAND_DEG = 3.0
 #: the fastest mode is taken this many times faster than found (the roll-outs from rest
 #: without current do not visit every state a plan does) when the step counts are chosen
 SUBSTEP_MARGIN = 1.25
@@ -114,8 +122,9 @@ class NMPC(Controller):
       turn_release_deg, wrap_hysteresis_deg (the way round, see above), turn_first_check_s
       (a near-half turn from the first sample is decided after this long, s), turn_stall_deg
       (stalled turns, see above; 0: off), model_check_s, model_check_every_s (s),
-      model_check_deg (the progress check, see above; 0: off), and the EKF settings
-      in an ``[ekf]`` table (see EKFSettings).
+      model_check_deg (the progress check, see above; 0: off), hold_walk_scale (0.3) and
+      hold_after_s (30 s; the EKF's disturbance random walks while the heading holds its set
+      point; 1: off), and the EKF settings in an ``[ekf]`` table (see EKFSettings).
     """
 
     target = "float"
@@ -172,6 +181,11 @@ class NMPC(Controller):
         self.model_check_s = r.number("model_check_s", 20.0, positive=True, max=600.0, unit="s")
         self.model_check_every_s = r.number("model_check_every_s", 5.0, positive=True, max=600.0, unit="s")
         self.model_check = math.radians(r.number("model_check_deg", 3.0, nonnegative=True, max=90, unit="deg"))
+        #: while the heading holds its set point (estimate within 2 deg for hold_after_s; released
+        #: above 3 deg or at a set-point change) the EKF's disturbance random walks run at
+        #: hold_walk_scale times their intensity (1: always as set; docs/nmpc.md, holding)
+        self.hold_walk_scale = r.number("hold_walk_scale", 0.3, positive=True, max=1.0)
+        self.hold_after_s = r.number("hold_after_s", 30.0, nonnegative=True, unit="s")
         ekf = EKFSettings()
         er = r.table("ekf")
         if er is not None:
@@ -328,6 +342,9 @@ class NMPC(Controller):
         self._safe_samples = 0
         self._turn = 0
         self._way = 0
+        self._hold_since, self._hold_target, self._holding = math.nan, math.nan, False
+        if hasattr(self.estimator, "scale_disturbance_walks"):
+            self.estimator.scale_disturbance_walks(1.0)
         self._turn_switches = 0
         self._next_turn_check = 0
         self._target = math.nan
@@ -428,6 +445,22 @@ class NMPC(Controller):
                 self._detours += 1
         return False
 
+    def _hold_walks(self, est, target: float, t_s: float) -> None:
+        """Slow the EKF's disturbance random walks while the heading holds its set point: the
+        estimated error within ``HOLD_BAND_DEG`` for ``hold_after_s``, released when it exceeds
+        ``RELEASE_BAND_DEG`` or the set point changes (docs/nmpc.md, holding)."""
+        if self.hold_walk_scale >= 1.0 or not hasattr(self.estimator, "scale_disturbance_walks"):
+            return
+        e = abs(wrap_pi(target - float(est.xr[self._ipsi]))) if math.isfinite(target) else math.inf
+        if e > math.radians(RELEASE_BAND_DEG) or target != self._hold_target:
+            self._hold_since, self._hold_target = math.nan, target
+        elif e < math.radians(HOLD_BAND_DEG) and not math.isfinite(self._hold_since):
+            self._hold_since = t_s
+        holding = math.isfinite(self._hold_since) and t_s - self._hold_since >= self.hold_after_s
+        if holding != self._holding:
+            self.estimator.scale_disturbance_walks(self.hold_walk_scale if holding else 1.0)
+            self._holding = holding
+
     def _progress_wrong(self, est, meas: Measurement, target: float) -> bool:
         """Record this sample for the progress check (step 6) and return its verdict."""
         env = self._env.copy()
@@ -512,6 +545,7 @@ class NMPC(Controller):
                 wait = round(self.turn_first_check_s / self.period_s) if self._first else 0
             self._next_turn_check = self._k + wait
             self.progress.reset()
+        self._hold_walks(est, target, meas.t_s)
         t0 = time.perf_counter()
         if self.model_check > 0 and setpoint is not None and self._progress_wrong(est, meas, target):
             self.estimator.reset_model_errors()
@@ -588,6 +622,7 @@ class NMPC(Controller):
             "solve_ms": solve_ms,
             "safe_controller": 1.0 if safe else 0.0,
             "detour": 1.0 if detour else 0.0,
+            "disturbance_walks_slowed": 1.0 if self._holding else 0.0,
         }
         return cmd
 
