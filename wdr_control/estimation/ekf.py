@@ -358,6 +358,9 @@ class OracleEstimator:
     def reset_model_errors(self) -> None:
         """Nothing to reset: the oracle has no model-error states."""
 
+    def scale_disturbance_walks(self, scale: float) -> None:
+        """Nothing to scale: the oracle has no random walks."""
+
     def step(self, meas, cmd_prev: float) -> Estimate:
         self._est = self._from(meas)
         return self._est

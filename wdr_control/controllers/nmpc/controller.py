@@ -343,8 +343,7 @@ class NMPC(Controller):
         self._turn = 0
         self._way = 0
         self._hold_since, self._hold_target, self._holding = math.nan, math.nan, False
-        if hasattr(self.estimator, "scale_disturbance_walks"):
-            self.estimator.scale_disturbance_walks(1.0)
+        self.estimator.scale_disturbance_walks(1.0)
         self._turn_switches = 0
         self._next_turn_check = 0
         self._target = math.nan
@@ -449,7 +448,7 @@ class NMPC(Controller):
         """Slow the EKF's disturbance random walks while the heading holds its set point: the
         estimated error within ``HOLD_BAND_DEG`` for ``hold_after_s``, released when it exceeds
         ``RELEASE_BAND_DEG`` or the set point changes (docs/nmpc.md, holding)."""
-        if self.hold_walk_scale >= 1.0 or not hasattr(self.estimator, "scale_disturbance_walks"):
+        if self.hold_walk_scale >= 1.0:
             return
         e = abs(wrap_pi(target - float(est.xr[self._ipsi]))) if math.isfinite(target) else math.inf
         if e > math.radians(RELEASE_BAND_DEG) or target != self._hold_target:
