@@ -254,7 +254,7 @@ class CurrentEKF:
         """Random walks of the disturbance states (current, yaw biases, m, k, j) at ``scale``
         times their settings' intensity (1: as set)."""
         self._Qd = self._Qd_full.copy()
-        self._Qd[10:, 10:] *= scale**2
+        self._Qd[IC.start :, IC.start :] *= scale**2  # the current and every state after it
 
     def reset_model_errors(self) -> None:
         """Put the model-error states (the current's share on the glider ``m``, the rudder
