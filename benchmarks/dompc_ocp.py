@@ -59,10 +59,10 @@ class DoMpcOCP:
     def solve(self, p: np.ndarray) -> float:
         """First planned rudder (rad) for the project's parameter vector ``p`` (same layout as
         ``MultipleShooting.params``)."""
-        nx, N = self.nx, self.N
-        x_hat, d_meas = p[:nx], p[nx]
-        cur, bias, yb = p[nx + 1 : nx + 3], p[nx + 3], np.append(p[nx + 4 : nx + 6], p[-1])
-        sp, env, gain = p[nx + 6 : nx + 6 + N], p[nx + 6 + N : -2], 1.0 + p[-2]
+        N = self.N
+        q = self.ms.parts(p)
+        x_hat, d_meas, cur, bias, sp, env = q.x_hat, q.d_meas, q.current, q.bias, q.sp, q.env
+        yb, gain = np.append(q.yaw_bias, q.j), 1.0 + q.k
         for k in range(N + 1):
             # stage k weighs the state at k; the project's sp[j] belongs to the state at j + 1
             values = {"sp": sp[max(0, k - 1)], "cur": cur, "bias": bias, "yb": yb, "env": env, "gain": gain}

@@ -267,12 +267,9 @@ class NMPC(Controller):
         with its rudder and the disturbances of the parameters ``p`` (the float
         yaw-response error ``j`` is left out: it scales the float's yaw row, not the
         glider's fast mode)."""
-        ms, nx = self.ms, self.ms.nx
-        gain, bias = 1.0 + float(p[-2]), float(p[nx + 3])
-        rudder = gain * (ms.rudder_plan(w) + bias)
-        return fastest_mode_along(
-            self.pred, w[ms.ix[:-1]].T, rudder, p[nx + 1 : nx + 3], p[nx + 4 : nx + 6], p[nx + 6 + self.N : -2]
-        )
+        ms, q = self.ms, self.ms.parts(p)
+        rudder = (1.0 + float(q.k)) * (ms.rudder_plan(w) + float(q.bias))
+        return fastest_mode_along(self.pred, w[ms.ix[:-1]].T, rudder, q.current, q.yaw_bias, q.env)
 
     def _adapt_substeps(self, w: np.ndarray, p: np.ndarray, failed: bool, t_s: float) -> None:
         """The step count follows the plans (docs/nmpc.md, RK4 step count per sea state).
@@ -479,8 +476,7 @@ class NMPC(Controller):
 
     def _cold_start(self, p: np.ndarray) -> np.ndarray:
         """Roll-out of the safe controller's feedback law on the prediction model."""
-        nx = self.ms.nx
-        sp = p[nx + 6 : nx + 6 + self.N]
+        sp = self.ms.parts(p).sp
         names = list(RIX)
 
         def law(x, d_prev, k):

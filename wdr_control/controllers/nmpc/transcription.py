@@ -15,11 +15,28 @@ every sea state.
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import casadi as ca
 import numpy as np
 
 from ...estimation import PredictionModel
 from .problem import CostWeights, RudderLimits, residuals
+
+
+class ParamParts(NamedTuple):
+    """The parts of a parameter vector ``p`` (numeric or symbolic), in the order of the module
+    docstring; ``k`` and ``j`` are the rudder-effectiveness and float yaw-response errors."""
+
+    x_hat: Any
+    d_meas: Any
+    current: Any
+    bias: Any
+    yaw_bias: Any
+    sp: Any
+    env: Any
+    k: Any
+    j: Any
 
 
 class MultipleShooting:
@@ -72,15 +89,14 @@ class MultipleShooting:
         self.w = ca.MX.sym("w", self.nw)
         self.p = ca.MX.sym("p", self.npar)
         X, D = self.unpack(self.w)
-        p = self.p
-        self.x_hat, self.d_meas, self.cur, self.bias = p[:nx], p[nx], p[nx + 1 : nx + 3], p[nx + 3]
-        self.yaw_bias = p[nx + 4 : nx + 6]
-        self.sp = sp = p[nx + 6 : nx + 6 + N]
-        self.env = p[nx + 6 + N : nx + 6 + N + ne]
+        q = self.parts(self.p)
+        self.x_hat, self.d_meas, self.cur, self.bias = q.x_hat, q.d_meas, q.current, q.bias
+        self.yaw_bias, self.sp, self.env = q.yaw_bias, q.sp, q.env
+        sp = self.sp
         #: the rudder effectiveness of the prediction, 1 + k
-        self.gain = 1.0 + p[-2]
+        self.gain = 1.0 + q.k
         #: the interval's disturbance input [b_F, b_G, j]
-        self.dist = ca.vertcat(self.yaw_bias, p[-1])
+        self.dist = ca.vertcat(self.yaw_bias, q.j)
         self.X, self.D = X, D
         self.Dprev = ca.vertcat(self.d_meas, D[:-1])
         self.residuals = residuals(X[i_psi, 1:].T, X[i_r, 1:].T, D, self.Dprev, sp, weights)
@@ -92,6 +108,16 @@ class MultipleShooting:
         self.lbw[self.id], self.ubw[self.id] = -limits.angle, limits.angle
         #: rudder limits of the plan (rad, rad per period)
         self.angle, self.move = limits.angle, limits.move
+
+    def parts(self, p) -> ParamParts:
+        """The named parts of a parameter vector ``p`` (numeric or symbolic): the one place
+        that knows the layout of the module docstring."""
+        nx, N = self.nx, self.N
+        sp0 = nx + 6
+        return ParamParts(
+            p[:nx], p[nx], p[nx + 1 : nx + 3], p[nx + 3], p[nx + 4 : sp0], p[sp0 : sp0 + N],
+            p[sp0 + N : self.npar - 2], p[self.npar - 2], p[self.npar - 1],
+        )  # fmt: skip
 
     @property
     def interval_jac(self) -> ca.Function:
@@ -184,10 +210,10 @@ class MultipleShooting:
         """Cold start: the prediction of parameters ``p`` rolled out over the horizon (no
         gaps) under the feedback law ``law(x, d_prev, k) -> rudder`` (rad; default: the
         measured rudder held), the planned rudder clipped to the angle and move limits."""
-        nx = self.nx
-        x, d_prev = np.asarray(p[:nx], float), float(p[nx])
-        cur, bias, yb = p[nx + 1 : nx + 3], float(p[nx + 3]), np.append(p[nx + 4 : nx + 6], p[-1])
-        env, gain = p[nx + 6 + self.N : -2], 1.0 + float(p[-2])
+        q = self.parts(p)
+        x, d_prev = np.asarray(q.x_hat, float), float(q.d_meas)
+        cur, bias, yb = q.current, float(q.bias), np.append(q.yaw_bias, q.j)
+        env, gain = q.env, 1.0 + float(q.k)
         w = np.zeros(self.nw)
         w[self.ix[0]] = x
         for k in range(self.N):
