@@ -22,9 +22,9 @@ def P():
     return shipped_model()
 
 
-def run(P, variant, x0, rudder_deg, T, H=0.2, lam=8.0, current=None, dt=0.05, stokes=True):
+def run(P, variant, x0, rudder_deg, T, H=0.2, lam=8.0, current=None, dt=0.05, stokes=True, wave_dir_deg=0.0):
     M = build_model(P, variant)
-    env = make_env(P, NS(height_m=H, length_m=lam, direction_rad=0.0), current)
+    env = make_env(P, NS(height_m=H, length_m=lam, direction_rad=math.radians(wave_dir_deg)), current)
     if not stokes:  # the Stokes drift is a float-only current along the waves
         env[ENV_IX["stokes_north_mps"]] = env[ENV_IX["stokes_east_mps"]] = 0.0
     n = int(round(T / dt))
@@ -101,6 +101,20 @@ def test_no_blow_up_over_1000_s_in_half_metre_waves(P):
 def test_averaged_matches_resolved_mean_speed(P):
     _, ya = run(P, "averaged", np.zeros(12), 0.0, 400.0)
     _, yr = run(P, "resolved", np.zeros(12), 0.0, 400.0)
+    ua = ya[Y["u_G"], 4000:].mean()
+    ur = yr[Y["u_G"], 4000:].mean()
+    assert abs(ua - ur) / ur < 0.05
+
+
+@pytest.mark.parametrize("wave_dir_deg", [180.0, 135.0])
+def test_averaged_matches_resolved_mean_speed_against_the_waves(P, wave_dir_deg):
+    """Against the waves the float follows less of the orbital flow and runs slower (reference
+    sea: 0.211 m/s in head seas against 0.285 m/s in following seas); the averaged variant's
+    ratio against the waves (``averaged_orbital_ratio_table``) keeps its speed within 5 %
+    (-2.9 % in head seas, where the following-sea ratio alone gives +20 %; +2.7 % on the
+    bow, 135 deg, with either)."""
+    _, ya = run(P, "averaged", np.zeros(12), 0.0, 400.0, wave_dir_deg=wave_dir_deg)
+    _, yr = run(P, "resolved", np.zeros(12), 0.0, 400.0, wave_dir_deg=wave_dir_deg)
     ua = ya[Y["u_G"], 4000:].mean()
     ur = yr[Y["u_G"], 4000:].mean()
     assert abs(ua - ur) / ur < 0.05

@@ -5,6 +5,7 @@ schedule): no loss of control, <= 1 % failed solves, every step settles (<= 90 s
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -267,9 +268,13 @@ def test_a_mid_run_half_turn_is_decided_at_the_change(tmp_path):
     assert result_metrics(now)["float"]["iae_deg_s"] < result_metrics(late)["float"]["iae_deg_s"]
 
 
-def _stall_study(waves, current, heading_deg, sensors, scale, other=("nmpc-no-stall-rules", "turn_stall_deg = 0.0")):
+def _stall_study(
+    waves, current, heading_deg, sensors, scale, other=("nmpc-no-stall-rules", "turn_stall_deg = 0.0"), design=""
+):
     """A held-out sweep scenario (seed 7 of the robustness sweep) as a study text: the NMPC
-    and, by default, the NMPC without the stall rules (``turn_stall_deg = 0`` turns them off)."""
+    and, by default, the NMPC without the stall rules (``turn_stall_deg = 0`` turns them off);
+    ``design`` names a design model file for both (default: the study's model)."""
+    own = f'model = "{design}"' if design else ""
     h, lam, wd = waves
     c, cd, on = current
     hs, rs, gs, seed = sensors
@@ -299,9 +304,11 @@ seed = {seed}
 [[controllers]]
 name = "nmpc"
 config = "nmpc"
+{own}
 [[controllers]]
 name = "{other[0]}"
 config = "nmpc"
+{own}
 {other[1]}
 """
 
@@ -348,7 +355,19 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     """Held-out scenario 55 (0.27 m/s current on the float, 90 deg, plant unlike the model):
     the prediction model says the short way arrives in about 120 s, but the true plant creeps
     (about 1 deg per 10 s) and the prediction recedes.  After two stalled checks the NMPC
-    tries the long way round once and settles; without the rule it loses control."""
+    tries the long way round once and settles; without the rule it loses control.
+
+    The controllers are designed on a model that is wrong about this sea: the shipped one with
+    the single following-sea orbital ratio (0.59) instead of its table, so its prediction
+    runs ~20 % too fast against the waves (docs/model.md).  With the shipped model the
+    regular roll-out check already sees the stall here and takes the long way round at once."""
+    from wdr_control.settings import shipped_file
+
+    text = shipped_file("models", "ocean_rambler").read_text()
+    one = "averaged_orbital_ratio = 0.59\n"
+    text, n = re.subn(r"averaged_orbital_ratio_table = \[.*?\]\]\n", one, text, flags=re.S)
+    assert n == 1
+    (tmp_path / "one_ratio.toml").write_text(text)
     st, ruled, plain = _run_pair(
         tmp_path,
         (0.18367229819293657, 14.399549943011834, 156.4679261471253),
@@ -356,6 +375,7 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
         90.0,
         (1.3241904153298223, 0.2707934660617037, 0.03808575096432297, 797186),
         (1.0632226649325003, 1.099508671929239, 1.0430189257843572),
+        design="one_ratio.toml",
     )
     m = _kept_by_the_rule(st, ruled, plain, "turn_switches")
     assert m["settling_time_s"] is not None

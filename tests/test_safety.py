@@ -371,6 +371,29 @@ def test_non_finite_thrust_tables_are_refused(tmp_path, capsys, bad, needle):
     _one_line_exit2(capsys, ["run", str(p), "--out", str(tmp_path / "o")], needle)
 
 
+@pytest.mark.parametrize(
+    "table",
+    [
+        "averaged_orbital_ratio_table = [[4.0, 0.6], [8.0, 0.6, 1.0]]",
+        "averaged_orbital_ratio_table = [[4.0, 0.6, 3.0], [8.0, 0.6, 1.0]]",
+        "averaged_orbital_ratio_table = [[8.0, 0.6, 1.0], [4.0, 0.6, 1.0]]",
+        "averaged_orbital_ratio_table = [[4.0, 0.6, 1.0]]\naveraged_orbital_ratio = 0.59",
+    ],
+)
+def test_bad_orbital_ratio_tables_are_refused(tmp_path, capsys, table):
+    import re
+
+    from wdr_control.settings import shipped_file
+
+    text = shipped_file("models", "ocean_rambler").read_text()
+    text, n = re.subn(r"averaged_orbital_ratio_table = \[.*?\]\]\n", table + "\n", text, flags=re.S)
+    assert n == 1
+    (tmp_path / "boat.toml").write_text(text)
+    p = _study(tmp_path, extra="")
+    p.write_text(p.read_text().replace("dt_s = 0.05", 'dt_s = 0.05\nmodel = "boat.toml"'))
+    _one_line_exit2(capsys, ["run", str(p), "--out", str(tmp_path / "o")], "averaged_orbital_ratio_table")
+
+
 @pytest.mark.parametrize("gain", ['"abc"', "-50.0"])
 def test_rlocus_checks_gains_like_run(tmp_path, capsys, gain):
     p = _study(tmp_path, extra="")

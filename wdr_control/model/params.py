@@ -69,6 +69,9 @@ class ModelParams:
     thrust_pulse: str
     thrust_lambda_ref: float = 8.0  # m, wave length at which the operating speed applies (with thrust_H_ref)
     averaged_orbital_ratio: float = 0.0  # relative / orbital surge flow amplitude at the float (averaged variant)
+    #: the same ratio with and against the waves over the wave frequency (averaged variant):
+    #: (wave frequencies rad/s increasing, ratios with the waves, ratios against them); None: the constant above
+    averaged_orbital_table: tuple | None = None
     air_density: float = 1.225  # kg/m^3
     windage_surge: float = 0.0  # m^2, C_D A of the float above water, head-on
     windage_sway: float = 0.0  # m^2, C_D A of the float above water, broadside

@@ -26,7 +26,15 @@ from . import kinematics as kin
 from . import sea
 from . import sea_phasors as phasors
 from .forces import assemble, control, restoring
-from .hydrodynamics import float_forces, foil_thrust, glider_forces, rudder_forces, rudder_inflow_angle, wind_forces
+from .hydrodynamics import (
+    float_forces,
+    foil_thrust,
+    glider_forces,
+    interp_clamped,
+    rudder_forces,
+    rudder_inflow_angle,
+    wind_forces,
+)
 from .params import ModelParams
 from .rigid_body import additional_forces, coriolis_forces, mass_matrix, rotation_entries
 from .signals import ENV_IX, ENV_NAMES, IX, STATE_NAMES
@@ -222,8 +230,17 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     orb_h = ca.vertcat(0, 0, 0)  # orbital velocity at the hinge (NED)
     v_orb_clr = 0
     # averaged variant: squared amplitude of the surge flow relative to the float that the
-    # orbital velocity causes (mean drag effect; the float follows part of the orbit)
-    u_orb = a_w * om_w * (ca.cos(psi_F) * cb + ca.sin(psi_F) * sb) * P.averaged_orbital_ratio
+    # orbital velocity causes (the mean effect on the float's relative-velocity drag of the
+    # Eq. (16) text; closure in docs/model.md, the sea as the heading controller sees it): the
+    # float follows part of the orbit with the waves, hardly any of it against them; the ratios
+    # with and against the waves, per wave frequency, blend with c = cos(psi_F - beta)
+    c_w = ca.cos(psi_F) * cb + ca.sin(psi_F) * sb
+    if P.averaged_orbital_table is None:
+        ratio = P.averaged_orbital_ratio
+    else:
+        ws, r_with, r_against = P.averaged_orbital_table
+        ratio = interp_clamped(ws, r_with, om_w) * (1 + c_w) / 2 + interp_clamped(ws, r_against, om_w) * (1 - c_w) / 2
+    u_orb = a_w * om_w * c_w * ratio
     u_orb_sq = ca.sum1(ca.vec(u_orb**2))
     if variant == "resolved":
         elevation = ca.sum1(ca.vec(a_w * cos_chi))

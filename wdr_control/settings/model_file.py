@@ -144,9 +144,14 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
         a_h, a_v, a_y, a_s = 0.1, 2.1, 0.0, 0.1
 
     hy = top.table("hydro", required=True)
+    if hy.has("averaged_orbital_ratio") and hy.has("averaged_orbital_ratio_table"):
+        raise hy.error(
+            "averaged_orbital_ratio_table", "give averaged_orbital_ratio or averaged_orbital_ratio_table, not both"
+        )
     fl = _body(hy.table("float", required=True))
     gl = _body(hy.table("glider", required=True))
     orb_ratio = hy.number("averaged_orbital_ratio", 0.0, min=0.0, max=1.0)
+    orb_table = _orbital_table(hy)
     hy.finish()
 
     rd = top.table("rudder", required=True)
@@ -222,6 +227,7 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
         glider_hydro=gl, CL_slope=CL,
         CD0=CD0, CD2=CD2, rudder_arm=arm, rudder_max=math.radians(dmax), rudder_rate_max=math.radians(rmax),
         rudder_stall=math.radians(stall), thrust_lambda_ref=lam_ref, averaged_orbital_ratio=orb_ratio,
+        averaged_orbital_table=orb_table,
         thrust_H_ref=H_ref, thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
         thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, **windage, **opts
     )
@@ -232,3 +238,32 @@ def _vec_plain(row, th: TableReader) -> tuple[float, ...]:
     if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not (0 <= x < math.inf) for x in row):
         raise th.error("table_n", "thrust values must be finite non-negative numbers (N)")
     return tuple(float(x) for x in row)
+
+
+def _orbital_table(hy) -> tuple | None:
+    """``[hydro] averaged_orbital_ratio_table``: rows ``[wave length m, ratio with the waves,
+    ratio against them]`` -> (wave frequencies rad/s increasing, ratios with, ratios against),
+    deep-water ``omega = sqrt(2 pi g / lambda)``; None when absent."""
+    rows = hy.raw("averaged_orbital_ratio_table")
+    if rows is None:
+        return None
+    key = "averaged_orbital_ratio_table"
+    ok = isinstance(rows, list) and len(rows) >= 1
+    ok = ok and all(
+        isinstance(r, list)
+        and len(r) == 3
+        and all(not isinstance(x, bool) and isinstance(x, (int, float)) and math.isfinite(x) for x in r)
+        for r in rows
+    )
+    if not ok:
+        raise hy.error(
+            key, "expected an array of [wave length m, ratio with the waves, ratio against them] rows of finite numbers"
+        )
+    lens = [float(r[0]) for r in rows]
+    if any(v <= 0 for v in lens) or any(b <= a for a, b in zip(lens, lens[1:])):
+        raise hy.error(key, "wave lengths must be positive and strictly increasing")
+    if any(not 0.0 <= float(x) <= 2.0 for r in rows for x in r[1:]):
+        raise hy.error(key, "ratios must lie in [0, 2]")
+    rows = sorted(rows, key=lambda r: -float(r[0]))  # longer waves: lower frequency first
+    omegas = tuple(math.sqrt(2 * math.pi * 9.81 / float(r[0])) for r in rows)
+    return omegas, tuple(float(r[1]) for r in rows), tuple(float(r[2]) for r in rows)
