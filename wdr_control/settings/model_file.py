@@ -15,6 +15,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from ..model.params import BodyHydro, ModelParams
+from ..model.sea import GRAVITY
 from .toml_reader import TableReader, read_toml
 
 
@@ -240,7 +241,7 @@ def _vec_plain(row, th: TableReader) -> tuple[float, ...]:
     return tuple(float(x) for x in row)
 
 
-def _orbital_table(hy) -> tuple | None:
+def _orbital_table(hy: TableReader) -> tuple | None:
     """``[hydro] averaged_orbital_ratio_table``: rows ``[wave length m, ratio with the waves,
     ratio against them]`` -> (wave frequencies rad/s increasing, ratios with, ratios against),
     deep-water ``omega = sqrt(2 pi g / lambda)``; None when absent."""
@@ -265,5 +266,5 @@ def _orbital_table(hy) -> tuple | None:
     if any(not 0.0 <= float(x) <= 2.0 for r in rows for x in r[1:]):
         raise hy.error(key, "ratios must lie in [0, 2]")
     rows = sorted(rows, key=lambda r: -float(r[0]))  # longer waves: lower frequency first
-    omegas = tuple(math.sqrt(2 * math.pi * 9.81 / float(r[0])) for r in rows)
+    omegas = tuple(math.sqrt(2 * math.pi * GRAVITY / float(r[0])) for r in rows)
     return omegas, tuple(float(r[1]) for r in rows), tuple(float(r[2]) for r in rows)
