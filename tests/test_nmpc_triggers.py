@@ -313,6 +313,20 @@ config = "nmpc"
 """
 
 
+def _one_ratio_model(tmp_path) -> str:
+    """The shipped model with the single following-sea orbital ratio (0.59) instead of its
+    table: a design model that runs ~20 % too fast against short waves (docs/model.md).
+    Writes it beside the study; returns its file name."""
+    from wdr_control.settings import shipped_file
+
+    text = shipped_file("models", "ocean_rambler").read_text()
+    one = "averaged_orbital_ratio = 0.59\n"
+    text, n = re.subn(r"averaged_orbital_ratio_table = \[.*?\]\]\n", one, text, flags=re.S)
+    assert n == 1
+    (tmp_path / "one_ratio.toml").write_text(text)
+    return "one_ratio.toml"
+
+
 def _run_pair(tmp_path, *scenario, **kw):
     """Write the study of :func:`_stall_study`, run its two controllers: (study, first, second)."""
     p = tmp_path / "scenario.toml"
@@ -361,13 +375,6 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     the single following-sea orbital ratio (0.59) instead of its table, so its prediction
     runs ~20 % too fast against the waves (docs/model.md).  With the shipped model the
     regular roll-out check already sees the stall here and takes the long way round at once."""
-    from wdr_control.settings import shipped_file
-
-    text = shipped_file("models", "ocean_rambler").read_text()
-    one = "averaged_orbital_ratio = 0.59\n"
-    text, n = re.subn(r"averaged_orbital_ratio_table = \[.*?\]\]\n", one, text, flags=re.S)
-    assert n == 1
-    (tmp_path / "one_ratio.toml").write_text(text)
     st, ruled, plain = _run_pair(
         tmp_path,
         (0.18367229819293657, 14.399549943011834, 156.4679261471253),
@@ -375,12 +382,33 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
         90.0,
         (1.3241904153298223, 0.2707934660617037, 0.03808575096432297, 797186),
         (1.0632226649325003, 1.099508671929239, 1.0430189257843572),
-        design="one_ratio.toml",
+        design=_one_ratio_model(tmp_path),
     )
     m = _kept_by_the_rule(st, ruled, plain, "turn_switches")
     assert m["settling_time_s"] is not None
     assert m["overshoot_deg"] <= st.criteria.overshoot_deg  # the long way round is no overshoot
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
+
+
+def test_a_90_degree_step_against_the_waves_does_not_overshoot(tmp_path):
+    """Fresh-seed 43 scenario 61 (90 deg from rest, waves travelling toward 205 deg, i.e.
+    against the start heading; H 0.2 m, 6.6 m; 0.07 m/s current on the float; rudder lift
+    x1.2): the design model with the orbital-flow table brakes in time.  Designed on the
+    one-ratio model, which runs ~20 % too fast against these waves, the EKF puts the missing
+    rudder authority into the float-response error (at its bound) and the float overshoots."""
+    st, shipped, one_ratio = _run_pair(
+        tmp_path,
+        (0.20035473658865308, 6.590091832440267, 204.95002280035806),
+        (0.07038886063977054, 49.78848722717424, "float"),
+        90.0,
+        (0.30101299987498714, 0.06905113313249835, 0.03088341252569076, 564461),
+        (0.9198732268316916, 1.1980163441759135, 1.0449151693618983),
+        other=("nmpc-one-ratio", f'model = "{_one_ratio_model(tmp_path)}"'),
+    )
+    good, bad = (result_metrics(r)["float"] for r in (shipped, one_ratio))
+    assert good["overshoot_deg"] <= st.criteria.overshoot_deg
+    assert good["settling_time_s"] is not None and good["settling_time_s"] <= st.criteria.settling_time_s
+    assert bad["overshoot_deg"] > 2 * st.criteria.overshoot_deg
 
 
 def test_a_half_turn_from_the_start_is_decided_after_the_first_estimates(tmp_path):
