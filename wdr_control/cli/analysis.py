@@ -14,7 +14,7 @@ from ..output import analysis_plots as plots
 from ..output.folders import check_out_dir, staged_dir
 from ..output.writers import clean_nan
 from ..runner import default_out
-from ..settings import find_study, load_study, shipped_file
+from ..settings import find_study, load_study, refuse_plugins, shipped_file
 from ..validation import steering_of
 from .common import add_command
 
@@ -26,7 +26,7 @@ _OUTPUT_HELP = (
 
 
 def add_parsers(sub) -> None:
-    add_command(
+    b = add_command(
         sub,
         "bode",
         cmd_bode,
@@ -46,6 +46,13 @@ def add_parsers(sub) -> None:
         "glider loop, the study's gain and the stability limit marked.",
         outputs=_OUTPUT_HELP,
     )
+    for p in (b, r):
+        p.add_argument(
+            "--no-plugins",
+            action="store_true",
+            help='refuse a study with type = "python" controllers (a study file can otherwise run the Python code '
+            "it names)",
+        )
     r.add_argument(
         "--controller",
         metavar="NAME",
@@ -64,6 +71,8 @@ def _time_domain_lag(study) -> float:
 
 def _run(args: argparse.Namespace, which: str, pid_name: str | None = None) -> int:
     study = load_study(find_study(args.study))
+    if args.no_plugins:
+        refuse_plugins(study)
     out = None if args.no_plots else check_out_dir(args.out or default_out("analysis"))
     try:
         A = analyse_study(study, pid=pid_name)

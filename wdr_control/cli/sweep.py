@@ -6,7 +6,7 @@ import argparse
 import json
 
 from ..output.tables import format_rows
-from ..settings.sweep_file import find_sweep, load_sweep
+from ..settings.sweep_file import find_sweep, load_sweep, refuse_plugins
 from ..sweep import run_sweep
 from ..sweep.engines import ENGINES, default_workers
 from .common import logger
@@ -56,6 +56,12 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print summary.json alone on stdout (progress on stderr)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--no-plugins",
+        action="store_true",
+        help='refuse a base study with type = "python" controllers (a study file can otherwise run the Python '
+        "code it names), before any scenario is written or run",
+    )
     p.set_defaults(func=cmd_sweep)
 
 
@@ -76,6 +82,8 @@ def _int_at_least(low: int):
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     spec = load_sweep(find_sweep(args.sweep))
+    if args.no_plugins:
+        refuse_plugins(spec)
     if args.seed is not None:
         spec = spec.with_seed(args.seed)
     if args.scheduler and args.engine != "dask":

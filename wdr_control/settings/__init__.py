@@ -18,6 +18,7 @@ from .study import (
     find_study,
     load_study,
     read_criteria,
+    refuse_plugins,
 )
 from .toml_reader import TableReader, read_toml
 
@@ -36,6 +37,7 @@ __all__ = [
     "ControllerSpec",
     "Criteria",
     "read_criteria",
+    "refuse_plugins",
     "TableReader",
     "read_toml",
     "resolve_named_file",

@@ -414,6 +414,23 @@ def load_study(path: str | Path) -> Study:
     # fmt: on
 
 
+def refuse_plugins(study: Study, names: Sequence[str] | None = None, context: str = "") -> None:
+    """Refuse (``--no-plugins``) a study that names a ``type = "python"`` controller: such an
+    entry imports and runs the module it names.  ``names`` limits the check to those
+    controllers (a sweep's ``controllers`` subset); raises :class:`ConfigError` naming the
+    file and key of the first plug-in, before anything is run or written."""
+    for i, spec in enumerate(study.controllers):
+        if spec.type != "python" or (names is not None and spec.name not in names):
+            continue
+        key = "type" if spec.source != study.path else f"controllers[{i}].type"
+        raise ConfigError(
+            spec.source,
+            key,
+            f"controller {spec.name!r} is a Python plug-in ({spec.cls}){context}, refused by --no-plugins "
+            "(it would import and run that code)",
+        )
+
+
 def default_study_path() -> Path:
     """The shipped default study (the paper's heading-control scenario)."""
     return shipped_file("studies", "default")

@@ -16,7 +16,8 @@ from typing import Any
 
 from ..errors import ConfigError
 from .locate import resolve_named_file, shipped_dir
-from .study import Criteria, read_criteria
+from .study import Criteria, load_study, read_criteria
+from .study import refuse_plugins as refuse_in_study
 from .toml_reader import TableReader, read_toml
 
 #: distribution kinds of a ``[vary]`` table entry
@@ -159,6 +160,13 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if spec.n_scenarios > 1_000_000:
         raise ConfigError(path, "samples", f"{spec.n_scenarios} scenarios is more than 1,000,000")
     return spec
+
+
+def refuse_plugins(spec: SweepSpec) -> None:
+    """``sweep --no-plugins``: refuse, before any scenario is written or run, a sweep whose
+    base study names a ``type = "python"`` controller among those it runs (every case is the
+    base study with varied keys, and ``[vary]``/``[fixed]`` cannot name controllers)."""
+    refuse_in_study(load_study(spec.base_path), spec.controllers, f" in the base study of sweep {spec.path}")
 
 
 def find_sweep(ref: str | Path) -> Path:

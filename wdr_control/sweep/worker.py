@@ -40,7 +40,7 @@ METRIC_COLUMNS = (
     + tuple(f"{b}.{m}" for b in ("float", "glider") for m in BODY_METRICS)
     + tuple(f"rudder.{m}" for m in RUDDER_METRICS)
     + tuple(f"solver.{m}" for m in SOLVER_STATS)
-    + ("wall_s",)
+    + ("sensor_faults", "wall_s")
 )
 #: columns that measure the machine, not the controller (left out when results are compared)
 TIMING_COLUMNS = ("wall_s", "solver.median_ms", "solver.p95_ms", "solver.max_ms", "solver.build_s", "solver.setup_s")
@@ -67,13 +67,15 @@ def flatten(entry: dict) -> dict[str, Any]:
         v = entry.get(head)
         if tail:
             v = v.get(tail) if isinstance(v, dict) else None
+        elif col == "sensor_faults":  # by reason, as one cell: "2 x psi_float not finite; ..." ('': none)
+            v = "; ".join(f"{n} x {why}" for why, n in sorted((v or {}).items(), key=lambda kv: (-kv[1], kv[0])))
         if isinstance(v, float) and not math.isfinite(v):
             v = None
         row[col] = v
     return row
 
 
-def run_case(path: str | Path, text: str | None = None) -> list[dict[str, Any]]:
+def run_case(path: str | Path, text: str | None = None, allow_plugins: bool = True) -> list[dict[str, Any]]:
     """Run every controller of one case study; one row (dict of scalars) per controller.
 
     Parameters
@@ -83,6 +85,10 @@ def run_case(path: str | Path, text: str | None = None) -> list[dict[str, Any]]:
     text : str, optional
         Its content, for a worker that may not see the sweep's folder (a Dask worker on another
         machine): written to a private temporary file and read from there.
+    allow_plugins : bool
+        False refuses ``type = "python"`` controllers (``sweep --no-plugins``; the command also
+        refuses them in the base study before any scenario runs,
+        :func:`~wdr_control.settings.sweep_file.refuse_plugins`).
     """
     if text is not None and not Path(path).is_file():
         import tempfile
@@ -90,16 +96,16 @@ def run_case(path: str | Path, text: str | None = None) -> list[dict[str, Any]]:
         with tempfile.TemporaryDirectory() as tmp:
             p = Path(tmp) / Path(path).name
             p.write_text(text)
-            return _run(p)
-    return _run(Path(path))
+            return _run(p, allow_plugins)
+    return _run(Path(path), allow_plugins)
 
 
-def _run(path: Path) -> list[dict[str, Any]]:
+def _run(path: Path, allow_plugins: bool = True) -> list[dict[str, Any]]:
     before = dict(compile_cache.LAST_BUILD_S)
     study = load_study(path)
     rows = []
     for spec in study.controllers:
-        ctl = make_controller(spec, study)
+        ctl = make_controller(spec, study, allow_plugins)
         try:
             res = simulate(study, ctl)  # its time series do not outlive this loop
             entry = result_metrics(res)
