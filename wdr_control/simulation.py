@@ -347,7 +347,11 @@ def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
     dt = study.dt_s
     step = max(1, round(study.record_dt_s / dt))
     idx = np.arange(0, traj.shape[1], step)
-    idx = idx[traj[13, idx] <= study.duration_s + 1e-9]
+    # the time stamps are i * dt of plant step i (the plant's own clock, a running sum of dt,
+    # drifts by round-off: 149.99999999999986 would carry the next set point)
+    t_all = idx * dt
+    keep = t_all <= study.duration_s + 1e-9
+    idx, t = idx[keep], t_all[keep]
     tr = traj[:, idx]
     Y = plant.outputs_over(tr, env)
 
@@ -355,7 +359,6 @@ def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
         return Y[OUT_IX[name]]
 
     deg = np.degrees
-    t = tr[13]
     blk = np.minimum((np.arange(traj.shape[1])[idx] - 1).clip(0) // n, len(cmds) - 1)
     sp = study.setpoint
     cols = {

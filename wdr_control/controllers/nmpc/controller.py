@@ -24,9 +24,11 @@
      controller's feedback law with ``initial_iterations`` SQP steps;
   4. a sample without a valid plan is a *failure* (counted, reason in words) and the safe
      controller's command is sent; after ``fallback_after`` failures in a row the safe
-     controller keeps control until ``healthy_after`` solves in a row are valid again;
-     a valid solve slower than ``max_solve_ms`` is a failure too (its plan is kept as
-     the next warm start).
+     controller keeps control until ``healthy_after`` solves in a row are valid again.
+     The wall-clock time of a solve never changes a command: it is measured and reported
+     (``solve_ms``), and with a real-time deadline ``deadline_ms`` (0, the default: none)
+     the solves slower than it are counted (``deadline_misses``) -- a simulation is a pure
+     function of its inputs, whatever the machine is doing.
 
   5. turn direction (:mod:`.turn_direction`): while the error is large (> ``turn_check_deg``),
      every ``turn_check_every_s`` the prediction model is rolled out over
@@ -98,6 +100,14 @@ _IGNORED_KEYS = ("type", "name", "file", "class", "label", "description")
 STATE_ENVELOPE = {"phi": 1.4, "theta": 1.4, "u": 3.0, "v": 3.0, "p": 3.0, "q": 3.0, "r_F": 1.0, "r_G": 1.0}
 
 
+def _deadline_ms(r: TableReader) -> float:
+    """``deadline_ms`` (ms, 0: none), or its former name ``max_solve_ms`` (not both)."""
+    if r.has("max_solve_ms") and r.has("deadline_ms"):
+        raise r.error("max_solve_ms", "give deadline_ms only (max_solve_ms is its former name)")
+    key = "max_solve_ms" if r.has("max_solve_ms") else "deadline_ms"
+    return r.number(key, 0.0, nonnegative=True, max=3.6e6, unit="ms")
+
+
 def _is_interrupt(exc: BaseException) -> bool:
     """Ctrl-C, possibly wrapped by CasADi in a RuntimeError."""
     text = str(exc)
@@ -115,7 +125,8 @@ class NMPC(Controller):
       sqp_iterations (1), initial_iterations (10), weight_heading (1/rad^2),
       weight_rudder_rate (1/rad^2), weight_rudder (1/rad^2), weight_yaw_rate (s^2/rad^2),
       weight_terminal_heading, weight_terminal_yaw_rate, levenberg (QP regularisation),
-      max_solve_ms (ms), fallback_after (failures in a row), healthy_after (valid solves in a
+      deadline_ms (ms; 0: none; a slower solve is counted, never acted on; the old key
+      ``max_solve_ms`` is read as it), fallback_after (failures in a row), healthy_after (valid solves in a
       row), limit_tolerance_rad, estimator ("ekf" | "oracle"), current_on_glider (0..1: the
       prior share of the current on the glider; the EKF estimates it), compile (true),
       turn_check_deg, turn_check_every_s (s), turn_lookahead_s (s), turn_margin_s (s),
@@ -150,7 +161,9 @@ class NMPC(Controller):
         self.w_hT = r.number("weight_terminal_heading", 10.0, nonnegative=True, unit="1/rad^2")
         self.w_rT = r.number("weight_terminal_yaw_rate", 100.0, nonnegative=True, unit="s^2/rad^2")
         self.levenberg = r.number("levenberg", 1e-6, nonnegative=True)
-        self.max_solve_ms = r.number("max_solve_ms", 500.0, positive=True, unit="ms")
+        #: real-time deadline of one sample's solve (ms; 0: none): slower solves are counted
+        #: and reported, never acted on (``max_solve_ms`` is its former name)
+        self.deadline_ms = _deadline_ms(r)
         self.fallback_after = r.integer("fallback_after", 3, min=1, max=1000)
         self.healthy_after = r.integer("healthy_after", 5, min=1, max=1000)
         self.limit_tol = r.number("limit_tolerance_rad", 1e-3, nonnegative=True, max=0.1, unit="rad")
@@ -224,13 +237,19 @@ class NMPC(Controller):
         )
         self._weights = CostWeights(self.w_h, self.w_dd, self.w_d, self.w_r, self.w_hT, self.w_rT)
         self._limits = RudderLimits(P.rudder_max, P.rudder_rate_max * self.period_s)
-        self._build_prediction(self.substeps)
+        #: the transcription and its solver for every RK4 step count a run may use, built (and
+        #: on a cold cache compiled) here, before the first sample
+        self._predictions = {n: self._make_prediction(n) for n in self._step_counts()}
+        self.ms, self.qp_solver = self._predictions[self.substeps]
         #: the full-rudder roll-outs that choose the way round
         self.turn = TurnDirection(self.ms, self._ipsi, self.turn_lookahead_s)
         #: predicted against observed progress toward the set point
         self.progress = ProgressCheck(
             self.ms, self._ipsi, self.model_check_s, self.model_check_every_s, self.model_check
         )
+        for n in self._predictions:  # their roll-outs too
+            self._use_prediction(n)
+        self._use_prediction(self._substeps_setup)
         self._env = self.pred.env_nominal.copy()
         self._ie_share = ENV_IX["current_on_glider"]
         #: the safe controller (LQI at this period on the same design model)
@@ -241,26 +260,37 @@ class NMPC(Controller):
         self.build_s = sum(v for k, v in compile_cache.LAST_BUILD_S.items() if before.get(k) != v)
         self.reset()
 
-    def _build_prediction(self, substeps: int) -> None:
-        """The transcription (``self.ms``) and its solver (``self.qp_solver``) with ``substeps``
-        RK4 steps per period (compiled once per count, cached); the turn and progress
-        roll-outs follow them."""
-        self.substeps = substeps
-        #: the transcribed problem (multiple shooting)
-        self.ms = MultipleShooting(
+    def _step_counts(self) -> range:
+        """The RK4 step counts per period a run may use: the set-up count, and with
+        ``stable_substeps`` every count up to ``max_substeps`` that :meth:`_adapt_substeps`
+        may choose."""
+        top = max(self.substeps, self.max_substeps) if self.stable_substeps else self.substeps
+        return range(self.substeps, top + 1)
+
+    def _make_prediction(self, substeps: int) -> tuple[MultipleShooting, object]:
+        """The transcription with ``substeps`` RK4 steps per period and its solver (compiled
+        on first use, cached on disk)."""
+        ms = MultipleShooting(
             self.pred, self.N, self.period_s, substeps, self._ipsi, self._ir, self._weights, self._limits
         )
-        #: the solver of the transcribed problem
         if self.solver == "rti":
-            self.qp_solver = CondensedRTI(self.ms, self.levenberg, self.use_compile, self.qp_solver_name)
-            self.qp_solver.feasibility_tol = self.limit_tol
+            qp = CondensedRTI(ms, self.levenberg, self.use_compile, self.qp_solver_name)
+            qp.feasibility_tol = self.limit_tol
         elif self.solver == "rti-qrqp":
-            self.qp_solver = RTISolver(self.ms, self.levenberg, self.use_compile)
+            qp = RTISolver(ms, self.levenberg, self.use_compile)
         else:
-            self.qp_solver = IpoptSolver(self.ms)
-        for part in (getattr(self, "turn", None), getattr(self, "progress", None)):
-            if part is not None:
-                part.use(self.ms)
+            qp = IpoptSolver(ms)
+        return ms, qp
+
+    def _use_prediction(self, substeps: int) -> None:
+        """Predict with ``substeps`` RK4 steps per period from now on (one of the set-up's
+        prebuilt transcriptions: nothing is built during a run); the turn and progress
+        roll-outs follow."""
+        self.substeps = substeps
+        #: the transcribed problem (multiple shooting) and its solver
+        self.ms, self.qp_solver = self._predictions[substeps]
+        self.turn.use(self.ms)
+        self.progress.use(self.ms)
 
     def _fastest_along(self, w: np.ndarray, p: np.ndarray) -> complex:
         """The prediction model's fastest decaying mode (1/s) at the states of the plan ``w``
@@ -277,7 +307,8 @@ class NMPC(Controller):
         the guess ``w`` outruns RK4 with the present count, raise it (at most
         ``max_substeps``) for the samples that follow; while it is above the set-up count,
         every ``SUBSTEP_RECHECK_S`` lower it again (not below the set-up count) when the
-        valid plan ``w`` needs fewer, with a wider margin (hysteresis)."""
+        valid plan ``w`` needs fewer, with a wider margin (hysteresis).  Every count was built
+        at set-up (:meth:`_step_counts`): a change costs nothing and builds nothing."""
         if not self.stable_substeps:
             return
         if failed:
@@ -293,12 +324,9 @@ class NMPC(Controller):
             self._substeps_since = t_s
             lam = self._fastest_along(w, p)
             n = rk4_stable_substeps([lam], self.period_s, SUBSTEP_LOWER_MARGIN, self._substeps_setup, self.substeps)
-        if n == self.substeps:
+        if n == self.substeps or n not in self._predictions:
             return
-        t0, before = time.perf_counter(), dict(compile_cache.LAST_BUILD_S)
-        self._build_prediction(n)
-        self.setup_s += time.perf_counter() - t0
-        self.build_s += sum(v for k, v in compile_cache.LAST_BUILD_S.items() if before.get(k) != v)
+        self._use_prediction(n)
         self._substep_changes.append((t_s, n, lam))
         self._substeps_since = t_s
         if failed:
@@ -326,6 +354,7 @@ class NMPC(Controller):
         self._w = None
         self._cmd_prev = 0.0
         self._solve_ms: list[float] = []
+        self._deadline_misses = 0
         self._failures = 0
         self._retries = 0
         self._fail_reasons: dict[str, int] = {}
@@ -354,7 +383,7 @@ class NMPC(Controller):
         self._substep_changes: list[tuple[float, int, complex]] = []  # (s, new count, mode 1/s)
         self._substeps_since = 0.0  # s, the last change or check of the step count
         if self.substeps != self._substeps_setup:  # a run that raised them: back to the set-up count
-            self._build_prediction(self._substeps_setup)
+            self._use_prediction(self._substeps_setup)
         self.progress.reset()
         self.backup.reset()
 
@@ -584,8 +613,8 @@ class NMPC(Controller):
             self._solve_ms.append(ms)
         valid = w is not None
         self._w = w
-        if valid and not self._first and ms > self.max_solve_ms:
-            valid, why = False, f"slow solve (> {self.max_solve_ms:g} ms)"
+        if self.deadline_ms > 0 and not self._first and ms > self.deadline_ms:
+            self._deadline_misses += 1  # timing is reported, never acted on
         if valid:
             self._fails_in_row, self._healthy_in_row = 0, self._healthy_in_row + 1
             if self._safe_active and self._healthy_in_row >= self.healthy_after:
@@ -649,6 +678,7 @@ class NMPC(Controller):
             "model_resets": len(self._model_reset_times),
             "substeps": self.substeps,
             "safe_controller_samples": self._safe_samples,
+            "deadline_misses": self._deadline_misses,
             "build_s": float(self.build_s),
             "setup_s": float(self.setup_s),
         }
@@ -669,6 +699,11 @@ class NMPC(Controller):
             out.append(
                 f"{self.name}: {self._failures} of {self._k} samples had no valid NMPC plan ({reasons}); "
                 f"the safe controller (LQI) steered in {self._safe_samples} samples"
+            )
+        if self._deadline_misses:
+            out.append(
+                f"{self.name}: {self._deadline_misses} of {len(self._solve_ms)} solves took longer than the "
+                f"real-time deadline deadline_ms = {self.deadline_ms:g} ms (timing only: the commands are unchanged)"
             )
         if self._substep_changes:
             changes = ", ".join(f"{n} at t = {t:.0f} s ({lam.real:.1f} /s)" for t, n, lam in self._substep_changes)

@@ -82,7 +82,7 @@ class ProgressCheck:
     def use(self, ms: MultipleShooting) -> None:
         """Roll out with the shooting interval of ``ms`` (the same period) from now on; the
         history is kept."""
-        self._roll = ms.interval.mapaccum("nmpc_progress_rollout", self.steps)
+        self._roll = ms.interval_rollout("nmpc_progress_rollout", self.steps)
 
     def reset(self) -> None:
         """Forget the history (a new set point, or after a verdict)."""

@@ -81,6 +81,7 @@ class MultipleShooting:
             [pred.step_ramp(xs, d0, d1, c, Ts, substeps, es, bs[:2], 1.0 + bs[2])],
         )
         self._interval_syms = (xs, d0, d1, c, bs, es)
+        self._rollouts: dict[tuple[str, int], ca.Function] = {}
         self.nw = nx * (N + 1) + N
         self.npar = nx + 1 + 2 + 1 + 2 + N + ne + 2
         blk = nx + 1
@@ -108,6 +109,14 @@ class MultipleShooting:
         self.lbw[self.id], self.ubw[self.id] = -limits.angle, limits.angle
         #: rudder limits of the plan (rad, rad per period)
         self.angle, self.move = limits.angle, limits.move
+
+    def interval_rollout(self, name: str, steps: int) -> ca.Function:
+        """The shooting interval accumulated over ``steps`` periods (``mapaccum``), built once
+        per transcription and name."""
+        key = (name, steps)
+        if key not in self._rollouts:
+            self._rollouts[key] = self.interval.mapaccum(name, steps)
+        return self._rollouts[key]
 
     def parts(self, p) -> ParamParts:
         """The named parts of a parameter vector ``p`` (numeric or symbolic): the one place

@@ -42,7 +42,7 @@ class TurnDirection:
     def use(self, ms: MultipleShooting) -> None:
         """Roll out with the shooting interval of ``ms`` (the same period) from now on."""
         self.ms = ms
-        self._roll = ms.interval.mapaccum("nmpc_turn_rollout", self.steps)
+        self._roll = ms.interval_rollout("nmpc_turn_rollout", self.steps)
 
     def headings(self, x0, d_meas: float, full: float, current, dist, env, gain: float = 1.0) -> np.ndarray:
         """Controlled heading (rad, unwrapped) after each period of the roll-out with the
