@@ -29,11 +29,10 @@ class DoMpcOCP:
         d = model.set_variable("_u", "d")
         sp = model.set_variable("_tvp", "sp")
         cur = model.set_variable("_tvp", "cur", (2, 1))
-        bias = model.set_variable("_tvp", "bias")
         yb = model.set_variable("_tvp", "yb", (3, 1))  # yaw biases (float, glider), float yaw-response error
         env = model.set_variable("_tvp", "env", (ne, 1))
         gain = model.set_variable("_tvp", "gain")  # rudder effectiveness 1 + k
-        model.set_rhs("x", ms.interval(x, gain * (d_prev + bias), gain * (d + bias), cur, yb, env))
+        model.set_rhs("x", ms.interval(x, gain * d_prev, gain * d, cur, yb, env))
         model.set_rhs("d_prev", d)
         model.setup()
         mpc = do_mpc.controller.MPC(model)
@@ -61,11 +60,11 @@ class DoMpcOCP:
         ``MultipleShooting.params``)."""
         N = self.N
         q = self.ms.parts(p)
-        x_hat, d_meas, cur, bias, sp, env = q.x_hat, q.d_meas, q.current, q.bias, q.sp, q.env
-        yb, gain = np.append(q.yaw_bias, q.j), 1.0 + q.k
+        x_hat, d_meas, sp = q.x_hat, q.d_meas, q.sp
+        cur, yb, env, gain = q.inputs.current, q.inputs.dist, q.inputs.env, float(q.inputs.gain)
         for k in range(N + 1):
             # stage k weighs the state at k; the project's sp[j] belongs to the state at j + 1
-            values = {"sp": sp[max(0, k - 1)], "cur": cur, "bias": bias, "yb": yb, "env": env, "gain": gain}
+            values = {"sp": sp[max(0, k - 1)], "cur": cur, "yb": yb, "env": env, "gain": gain}
             for name, value in values.items():
                 self._tvp["_tvp", k, name] = value
         self.mpc.u0 = np.array([[d_meas]])

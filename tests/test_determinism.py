@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from wdr_control.controllers.nmpc import controller as nmpc_module
+from wdr_control.controllers.nmpc.rules.deadline import DeadlineSettings
 from wdr_control.errors import ConfigError
 from wdr_control.settings import load_study
 from wdr_control.simulation import make_controller, simulate
@@ -77,7 +78,7 @@ def test_a_deadline_is_counted_never_acted_on(nmpc_run, monkeypatch):
     commands are those of the run without a deadline."""
     study, ctl, normal = nmpc_run
     monkeypatch.setattr(nmpc_module.time, "perf_counter", _SlowClock(0.7))
-    monkeypatch.setattr(ctl, "deadline_ms", 100.0)
+    monkeypatch.setattr(ctl.rules.deadline, "s", DeadlineSettings(100.0))
     slow = simulate(study, ctl)
     np.testing.assert_array_equal(slow.columns["rudder_cmd_deg"], normal.columns["rudder_cmd_deg"])
     assert slow.solver["deadline_misses"] == slow.solver["solves"] > 0
@@ -88,7 +89,7 @@ def test_max_solve_ms_is_read_as_the_deadline(tmp_path):
     """The former key names the same deadline (report only); both keys at once are refused
     with the file and key named."""
     study = _study(tmp_path, SHORT_NMPC.replace('config = "nmpc"', 'config = "nmpc"\nmax_solve_ms = 250.0'))
-    assert make_controller(study.controllers[0], study).deadline_ms == 250.0
+    assert make_controller(study.controllers[0], study).rules.deadline.s.deadline_ms == 250.0
     both = _study(
         tmp_path, SHORT_NMPC.replace('config = "nmpc"', 'config = "nmpc"\nmax_solve_ms = 1.0\ndeadline_ms = 2.0'), "b"
     )

@@ -29,7 +29,7 @@ def _truth_run(pred, current, cmd, seconds, Ts=1.0, noise=None, seed=0):
     d = ca.SX.sym("d")
     u = ca.SX.sym("u")
     c = ca.SX.sym("c", 2)
-    xn, dn = pred.step_actuator(x, d, u, c, 0.0, Ts, 4)
+    xn, dn = pred.step_actuator(x, d, u, c, Ts, 4)
     step = ca.Function("s", [x, d, u, c], [xn, dn])
     rng = np.random.default_rng(seed)
     xr = np.zeros(10)
@@ -120,7 +120,7 @@ def test_ekf_estimates_rudder_and_float_yaw_response(pred, gain, float_yaw_gain)
     import casadi as ca
 
     x, d, u, c = ca.SX.sym("x", 10), ca.SX.sym("d"), ca.SX.sym("u"), ca.SX.sym("c", 2)
-    truth = pred.step_actuator(x, d, u, c, 0.0, 1.0, 4, gain=gain, float_yaw_gain=float_yaw_gain)
+    truth = pred.step_actuator(x, d, u, c, 1.0, 4, gain=gain, float_yaw_gain=float_yaw_gain)
     step = ca.Function("s", [x, d, u, c], list(truth))
     xr, dl, current, cmd_prev = np.zeros(10), 0.0, np.array([0.0, 0.05]), 0.0
     xr[4], xr[1] = 0.3, 0.066

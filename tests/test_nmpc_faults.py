@@ -121,7 +121,7 @@ def test_a_qp_step_just_outside_a_bound_is_put_on_it():
     simulate(study, ctl)
     solver, ms = ctl.qp_solver, ctl.ms
     assert solver.feasibility_tol == ctl.limit_tol
-    w = ctl._w.copy()
+    w = ctl.planner.w.copy()
     w[ms.id] = ms.angle  # the whole plan at the +30 deg limit
     qp_eval = solver._qp_eval
     for outside, accepted in ((3e-6, True), (1e-2, False)):

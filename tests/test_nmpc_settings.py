@@ -88,7 +88,7 @@ def test_failed_solve_restarts_cold_then_hands_over_to_the_safe_controller(study
     st = ctl.stats()
     # the first failure discards the warm start and retries cold; later samples start cold
     assert st["failures"] == 3 and st["cold_restarts"] == 1 and st["safe_controller_samples"] == 3
-    assert ctl._w is None  # the plan is discarded, never shifted on
+    assert ctl.planner.w is None  # the plan is discarded, never shifted on
     assert all(np.isfinite(cmds)) and all(abs(c) <= study.model.rudder_max for c in cmds)
     msgs = ctl.messages()
     assert any("simulated QP crash" in m and "safe controller" in m for m in msgs), msgs

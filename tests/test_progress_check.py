@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wdr_control.controllers.nmpc.progress_check import ProgressCheck, Snapshot
+from wdr_control.estimation.disturbances import ModelInputs
 
 I_PSI = 0
 
@@ -22,11 +23,11 @@ def _ms(rate_per_rad: float = 0.05):
 
         return roll
 
-    return SimpleNamespace(Ts=1.0, interval=SimpleNamespace(mapaccum=mapaccum))
+    return SimpleNamespace(Ts=1.0, interval_rollout=mapaccum)
 
 
 def _snap(psi: float, rudder: float) -> Snapshot:
-    return Snapshot(np.array([psi, 0.0]), rudder, np.zeros(2), np.zeros(3), 1.0, 0.0, np.zeros(8))
+    return Snapshot(np.array([psi, 0.0]), rudder, ModelInputs(np.zeros(2), np.zeros(3), np.zeros(8), 1.0))
 
 
 def _run(observed_rate: float, seconds: int = 60, target: float = math.radians(30.0)):

@@ -50,6 +50,7 @@ import numpy as np
 
 from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
+from .disturbances import Disturbances, model_inputs
 from .prediction import RIX, PredictionModel, reduce_state
 
 NZ = 17
@@ -58,29 +59,42 @@ IB = slice(12, 14)  # yaw-acceleration biases (float, glider) in z
 IM = 14  # share of the current acting on the glider (0..1) in z
 IK = 15  # rudder-effectiveness error k in z: the model sees (1 + k) times the rudder
 IJ = 16  # float yaw-response error j in z: r_F_dot is (1 + j) times the model's
-_IE_SHARE = ENV_IX["current_on_glider"]
 
 
-def _with_share(env, share):
-    """The environment vector with the glider's current share replaced by ``share``."""
-    return ca.vertcat(env[:_IE_SHARE], share, env[_IE_SHARE + 1 :])
+def _inputs(z, env):
+    """The prediction model's disturbance inputs of the augmented state ``z`` (symbolic)."""
+    return model_inputs(z[IC], z[IB], z[IJ], z[IK], env, z[IM])
 
 
 @dataclass
 class Estimate:
-    """What a model-based controller needs: reduced state, current (north, east) m/s,
-    yaw-acceleration biases (float, glider) rad/s^2, rudder offset rad (0: not estimated),
-    share of the current on the glider, rudder-effectiveness error k (the model sees
-    ``(1 + k)`` times the rudder), float yaw-response error j (``r_F_dot`` is ``(1 + j)``
-    times the model's)."""
+    """What a model-based controller needs: the reduced state (REDUCED_NAMES; SI, rad) and
+    the estimated disturbances (:class:`~wdr_control.estimation.disturbances.Disturbances`)."""
 
     xr: np.ndarray
-    current_ne: np.ndarray
-    yaw_bias: np.ndarray
-    rudder_bias: float = 0.0
-    current_on_glider: float = 0.0
-    rudder_gain_error: float = 0.0
-    float_yaw_error: float = 0.0
+    disturbances: Disturbances
+
+    @property
+    def current_ne(self) -> np.ndarray:
+        """m/s, the current (north, east)."""
+        return self.disturbances.current_ne
+
+    @property
+    def yaw_bias(self) -> np.ndarray:
+        """rad/s^2, yaw-acceleration biases (float, glider)."""
+        return self.disturbances.yaw_bias
+
+    @property
+    def current_on_glider(self) -> float:
+        return self.disturbances.current_on_glider
+
+    @property
+    def rudder_gain_error(self) -> float:
+        return self.disturbances.rudder_gain_error
+
+    @property
+    def float_yaw_error(self) -> float:
+        return self.disturbances.float_yaw_error
 
 
 @dataclass
@@ -150,9 +164,8 @@ class CurrentEKF:
         # (small generated code), its Jacobian by AD through those calls
         h = self.Ts / substeps
         zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
-        xs1, ds1 = pred.step_actuator(
-            zs[:10], ds, cs, zs[IC], 0.0, h, 1, _with_share(es, zs[IM]), zs[IB], 1.0 + zs[IK], 1.0 + zs[IJ]
-        )
+        q = _inputs(zs, es)
+        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, q.current, h, 1, q.env, q.yaw_bias, q.gain, q.float_yaw_gain)
         sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
         z = ca.MX.sym("z", NZ)
         d = ca.MX.sym("delta")
@@ -164,7 +177,8 @@ class CurrentEKF:
         F = ca.jacobian(zk, z)
         fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
         zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
-        y = pred.h(zh[:10], dh, zh[IC], _with_share(eh, zh[IM]))
+        qh = _inputs(zh, eh)
+        y = pred.h(zh[:10], dh, qh.current, qh.env)
         H = ca.jacobian(y, zh)
         hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
@@ -336,7 +350,9 @@ class CurrentEKF:
 
     def estimate(self) -> Estimate:
         z = self.z
-        return Estimate(z[:10].copy(), z[IC].copy(), z[IB].copy(), 0.0, float(z[IM]), float(z[IK]), float(z[IJ]))
+        return Estimate(
+            z[:10].copy(), Disturbances(z[IC].copy(), z[IB].copy(), float(z[IM]), float(z[IK]), float(z[IJ]))
+        )
 
 
 class OracleEstimator:
@@ -353,7 +369,9 @@ class OracleEstimator:
         env = np.asarray(meas.env, dtype=float)
         speed, direction = env[ENV_IX["current_speed_mps"]], env[ENV_IX["current_dir_rad"]]
         c = speed * np.array([math.cos(direction), math.sin(direction)])
-        return Estimate(reduce_state(meas.x_true), c, np.zeros(2), 0.0, float(env[ENV_IX["current_on_glider"]]))
+        return Estimate(
+            reduce_state(meas.x_true), Disturbances(c, np.zeros(2), float(env[ENV_IX["current_on_glider"]]))
+        )
 
     def reset_model_errors(self) -> None:
         """Nothing to reset: the oracle has no model-error states."""

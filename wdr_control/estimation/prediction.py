@@ -14,7 +14,6 @@ the averaged model agree with the vehicle in steady state, docs/nmpc.md):
   any unmodelled yaw moment on the float and on the glider (current on the glider, wrong
   drag, rudder lift or inertia, a rudder offset, wave-induced yaw) divided by the yaw
   inertia the model has;
-* optionally a rudder offset (rad): the model sees ``delta + offset``;
 * a rudder-effectiveness error ``k`` (dimensionless): the model sees ``(1 + k) delta``
   (a rudder lift slope, or a glider yaw response to the rudder, unlike the model's).  The
   callers scale the rudder (``gain = 1 + k`` of :meth:`PredictionModel.step_actuator`, the
@@ -143,11 +142,11 @@ class PredictionModel:
         return x
 
     def step_actuator(
-        self, xr, delta, cmd, c, bias, dt: float, substeps: int, env=None, yaw_bias=None, gain=1.0, float_yaw_gain=1.0
+        self, xr, delta, cmd, c, dt: float, substeps: int, env=None, yaw_bias=None, gain=1.0, float_yaw_gain=1.0
     ):
         """RK4 over ``dt`` s with the plant's actuator: rudder ``delta`` (rad) moves toward the
         clipped command ``cmd`` at the model's maximum rate; the model sees
-        ``gain * (rudder + bias)`` (``gain``: the rudder effectiveness, default 1) and the
+        ``gain * rudder`` (``gain``: the rudder effectiveness, default 1) and the
         yaw-acceleration biases ``yaw_bias`` (rad/s^2, default zero); ``r_F_dot`` is scaled by
         ``float_yaw_gain``.  Returns (xr_next, delta_next)."""
         h = dt / substeps
@@ -156,7 +155,7 @@ class PredictionModel:
         x, dl = xr, delta
         for _ in range(substeps):
             d_new = rudder_after_step(self.params, dl, cmd, h)
-            dm0, dm1 = gain * (dl + bias), gain * (d_new + bias)
+            dm0, dm1 = gain * dl, gain * d_new
             x = rk4(f, x, h, dm0, 0.5 * (dm0 + dm1), dm1)
             dl = d_new
         return x, dl

@@ -77,10 +77,10 @@ def condensed_qp_function(ms: MultipleShooting, levenberg: float) -> ca.Function
     eye = ca.DM.eye(N)
     for k in range(N):
         Jk = Jall[:, (nx + 2) * k : (nx + 2) * (k + 1)]
-        # the interval sees the rudder times the effectiveness ms.gain
-        Sn = ca.mtimes(Jk[:, :nx], S) + ca.mtimes(ms.gain * Jk[:, nx + 1], eye[k, :])
+        # the interval sees the rudder times the effectiveness 1 + k
+        Sn = ca.mtimes(Jk[:, :nx], S) + ca.mtimes(ms.inputs.gain * Jk[:, nx + 1], eye[k, :])
         if k > 0:
-            Sn = Sn + ca.mtimes(ms.gain * Jk[:, nx], eye[k - 1, :])
+            Sn = Sn + ca.mtimes(ms.inputs.gain * Jk[:, nx], eye[k - 1, :])
         s = ca.mtimes(Jk[:, :nx], s) + Xn[:, k] - X[:, k + 1]
         S = Sn
         Ss.append(S)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...estimation.disturbances import ModelInputs
 from ...numerics.angles import wrap_pi
 from .transcription import MultipleShooting
 
@@ -40,16 +41,11 @@ def _error(target: float, psi: float) -> float:
 @dataclass
 class Snapshot:
     """What the prediction needs from one sample (SI, rad): the reduced state estimate, the
-    measured rudder, the current (north, east), the interval's ``[b_F, b_G, j]``, the rudder
-    gain ``1 + k`` and offset, and the environment vector with the estimated share."""
+    measured rudder and the disturbance inputs of the estimate then."""
 
     xr: np.ndarray
     rudder: float
-    current: np.ndarray
-    dist: np.ndarray
-    gain: float
-    offset: float
-    env: np.ndarray
+    inputs: ModelInputs
 
 
 class ProgressCheck:
@@ -106,8 +102,8 @@ class ProgressCheck:
         first = self._hist[0][0]
         d1 = np.array([c for _, c in list(self._hist)[:-1]])
         d0 = np.concatenate([[first.rudder], d1[:-1]])
-        g, off = first.gain, first.offset
-        X = np.array(self._roll(first.xr, g * (d0 + off), g * (d1 + off), first.current, first.dist, first.env))
+        q = first.inputs
+        X = np.array(self._roll(first.xr, q.gain * d0, q.gain * d1, q.current, q.dist, q.env))
         return float(X[self.i_psi, -1])
 
     def check(self, target: float, psi_now: float) -> bool:

@@ -5,12 +5,13 @@ KKT system): ``X_k`` the reduced state (``REDUCED_NAMES``), ``D_k`` the rudder p
 period ``k``.  Within period ``k`` the rudder ramps linearly from ``D_{k-1}`` to ``D_k``
 (``D_{-1}`` = measured rudder), matching the rate-limited actuator; RK4 with ``substeps``
 steps per period on the prediction model.  Parameter vector
-``p = [x_hat (nx), d_meas, current north/east (2), rudder offset, yaw-acceleration biases
-float/glider (2, rad/s^2), set points (N), env (ENV_NAMES), rudder-effectiveness error k,
-float yaw-response error j]`` (the model sees ``(1 + k) (D + offset)``; ``r_F_dot`` is
-``1 + j`` times the model's):
-the environment (waves, mean thrust) is a runtime parameter, so one compiled problem serves
-every sea state.
+``p = [x_hat (nx), d_meas, current north/east (2), [b_F, b_G, j] (3), set points (N),
+env (ENV_NAMES), gain]``: the disturbance inputs of
+:func:`~wdr_control.estimation.disturbances.model_inputs` (yaw-acceleration biases in rad/s^2,
+the float yaw-response error ``j``: ``r_F_dot`` is ``1 + j`` times the model's; the rudder
+gain ``1 + k``: the model sees ``(1 + k) D``); the environment (waves, mean thrust, the
+glider's share of the current) is a runtime parameter, so one compiled problem serves every
+sea state.
 """
 
 from __future__ import annotations
@@ -21,22 +22,19 @@ import casadi as ca
 import numpy as np
 
 from ...estimation import PredictionModel
+from ...estimation.disturbances import ModelInputs
 from .problem import CostWeights, RudderLimits, residuals
 
 
 class ParamParts(NamedTuple):
     """The parts of a parameter vector ``p`` (numeric or symbolic), in the order of the module
-    docstring; ``k`` and ``j`` are the rudder-effectiveness and float yaw-response errors."""
+    docstring."""
 
     x_hat: Any
     d_meas: Any
-    current: Any
-    bias: Any
-    yaw_bias: Any
     sp: Any
-    env: Any
-    k: Any
-    j: Any
+    #: the disturbance inputs (current, [b_F, b_G, j], env, gain)
+    inputs: ModelInputs
 
 
 class MultipleShooting:
@@ -83,7 +81,7 @@ class MultipleShooting:
         self._interval_syms = (xs, d0, d1, c, bs, es)
         self._rollouts: dict[tuple[str, int], ca.Function] = {}
         self.nw = nx * (N + 1) + N
-        self.npar = nx + 1 + 2 + 1 + 2 + N + ne + 2
+        self.npar = nx + 1 + 2 + 3 + N + ne + 1
         blk = nx + 1
         self.ix = np.array([[k * blk + i for i in range(nx)] for k in range(N + 1)])
         self.id = np.array([k * blk + nx for k in range(N)])
@@ -91,13 +89,10 @@ class MultipleShooting:
         self.p = ca.MX.sym("p", self.npar)
         X, D = self.unpack(self.w)
         q = self.parts(self.p)
-        self.x_hat, self.d_meas, self.cur, self.bias = q.x_hat, q.d_meas, q.current, q.bias
-        self.yaw_bias, self.sp, self.env = q.yaw_bias, q.sp, q.env
+        self.x_hat, self.d_meas, self.sp = q.x_hat, q.d_meas, q.sp
+        #: the symbolic disturbance inputs (current, [b_F, b_G, j], env, rudder gain 1 + k)
+        self.inputs = q.inputs
         sp = self.sp
-        #: the rudder effectiveness of the prediction, 1 + k
-        self.gain = 1.0 + q.k
-        #: the interval's disturbance input [b_F, b_G, j]
-        self.dist = ca.vertcat(self.yaw_bias, q.j)
         self.X, self.D = X, D
         self.Dprev = ca.vertcat(self.d_meas, D[:-1])
         self.residuals = residuals(X[i_psi, 1:].T, X[i_r, 1:].T, D, self.Dprev, sp, weights)
@@ -123,10 +118,8 @@ class MultipleShooting:
         that knows the layout of the module docstring."""
         nx, N = self.nx, self.N
         sp0 = nx + 6
-        return ParamParts(
-            p[:nx], p[nx], p[nx + 1 : nx + 3], p[nx + 3], p[nx + 4 : sp0], p[sp0 : sp0 + N],
-            p[sp0 + N : self.npar - 2], p[self.npar - 2], p[self.npar - 1],
-        )  # fmt: skip
+        inputs = ModelInputs(p[nx + 1 : nx + 3], p[nx + 3 : sp0], p[sp0 + N : self.npar - 1], p[self.npar - 1])
+        return ParamParts(p[:nx], p[nx], p[sp0 : sp0 + N], inputs)
 
     @property
     def interval_jac(self) -> ca.Function:
@@ -146,14 +139,14 @@ class MultipleShooting:
         return X, D
 
     def _interval_args(self):
-        X, D = self.X, self.D
+        X, D, q = self.X, self.D, self.inputs
         return (
             X[:, : self.N],
-            (self.gain * (self.Dprev + self.bias)).T,
-            (self.gain * (D + self.bias)).T,
-            ca.repmat(self.cur, 1, self.N),
-            ca.repmat(self.dist, 1, self.N),
-            ca.repmat(self.env, 1, self.N),
+            (q.gain * self.Dprev).T,
+            (q.gain * D).T,
+            ca.repmat(q.current, 1, self.N),
+            ca.repmat(q.dist, 1, self.N),
+            ca.repmat(q.env, 1, self.N),
         )
 
     def constraints(self):
@@ -172,7 +165,7 @@ class MultipleShooting:
         gl = [Xl[:, 0]]
         for k in range(N):
             Jk = Jall[:, (nx + 2) * k : (nx + 2) * (k + 1)]
-            B0, B1 = self.gain * Jk[:, nx], self.gain * Jk[:, nx + 1]
+            B0, B1 = self.inputs.gain * Jk[:, nx], self.inputs.gain * Jk[:, nx + 1]
             gl.append(Xl[:, k + 1] - ca.mtimes(Jk[:, :nx], Xl[:, k]) - B0 * Dlp[k] - B1 * Dl[k])
         gl.append(Dl - Dlp)
         Jg = ca.jacobian(ca.vertcat(*gl), wl)
@@ -185,23 +178,11 @@ class MultipleShooting:
         jr_fn = ca.Function("nmpc_jr", [self.w, self.p], [ca.jacobian(self.residuals, self.w)])
         return ca.sparsify(jr_fn(np.zeros(self.nw), np.zeros(self.npar)))
 
-    def params(
-        self,
-        xr,
-        d_meas: float,
-        current_ne,
-        bias: float,
-        yaw_bias,
-        sp,
-        env=None,
-        rudder_gain_error: float = 0.0,
-        float_yaw_error: float = 0.0,
-    ) -> np.ndarray:
-        """Numeric parameter vector ``p`` (``env`` defaults to the prediction's ``env_nominal``)."""
-        env = self.pred.env_nominal if env is None else env
-        return np.concatenate(
-            [xr, [d_meas], current_ne, [bias], yaw_bias, sp, env, [rudder_gain_error, float_yaw_error]]
-        )
+    def params(self, xr, d_meas: float, sp, inputs: ModelInputs) -> np.ndarray:
+        """Numeric parameter vector ``p``: the state estimate ``xr``, the measured rudder
+        ``d_meas`` (rad), the set points ``sp`` (rad, N) and the disturbance inputs (numeric
+        :class:`~wdr_control.estimation.disturbances.ModelInputs`)."""
+        return np.concatenate([xr, [d_meas], inputs.current, inputs.dist, sp, inputs.env, [inputs.gain]])
 
     def rudder_plan(self, w: np.ndarray) -> np.ndarray:
         """The planned rudder D (rad) of a numeric decision vector."""
@@ -221,14 +202,13 @@ class MultipleShooting:
         measured rudder held), the planned rudder clipped to the angle and move limits."""
         q = self.parts(p)
         x, d_prev = np.asarray(q.x_hat, float), float(q.d_meas)
-        cur, bias, yb = q.current, float(q.bias), np.append(q.yaw_bias, q.j)
-        env, gain = q.env, 1.0 + float(q.k)
+        cur, yb, env, gain = q.inputs.current, q.inputs.dist, q.inputs.env, float(q.inputs.gain)
         w = np.zeros(self.nw)
         w[self.ix[0]] = x
         for k in range(self.N):
             d = d_prev if law is None else float(law(x, d_prev, k))
             d = float(np.clip(np.clip(d, d_prev - self.move, d_prev + self.move), -self.angle, self.angle))
-            xn = np.array(self.interval(x, gain * (d_prev + bias), gain * (d + bias), cur, yb, env)).ravel()
+            xn = np.array(self.interval(x, gain * d_prev, gain * d, cur, yb, env)).ravel()
             x = xn if np.all(np.isfinite(xn)) else x
             w[self.ix[k + 1]], w[self.id[k]], d_prev = x, d, d
         return w

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from ...estimation.disturbances import ModelInputs
 from ...numerics.angles import wrap_pi
 from .transcription import MultipleShooting
 
@@ -44,20 +45,19 @@ class TurnDirection:
         self.ms = ms
         self._roll = ms.interval_rollout("nmpc_turn_rollout", self.steps)
 
-    def headings(self, x0, d_meas: float, full: float, current, dist, env, gain: float = 1.0) -> np.ndarray:
+    def headings(self, x0, d_meas: float, full: float, inputs: ModelInputs) -> np.ndarray:
         """Controlled heading (rad, unwrapped) after each period of the roll-out with the
-        rudder moving from ``d_meas`` at the move limit to ``full`` (rad) and held there
-        (``dist``: the interval's ``[b_F, b_G, j]``; the model sees ``gain`` times the rudder)."""
+        rudder moving from ``d_meas`` at the move limit to ``full`` (rad) and held there, with
+        the disturbance inputs ``inputs``."""
         ms = self.ms
         k = np.arange(1, self.steps + 1)
         d1 = d_meas + np.clip(full - d_meas, -ms.move * k, ms.move * k)
         d0 = np.concatenate([[d_meas], d1[:-1]])
-        X = np.array(self._roll(x0, gain * d0, gain * d1, current, dist, env))
+        q = inputs
+        X = np.array(self._roll(x0, q.gain * d0, q.gain * d1, q.current, q.dist, q.env))
         return X[self.i_psi]
 
-    def rollouts(
-        self, x0, d_meas: float, target: float, tolerance: float, current, dist, env, gain: float = 1.0
-    ) -> dict:
+    def rollouts(self, x0, d_meas: float, target: float, tolerance: float, inputs: ModelInputs) -> dict:
         """``{+1: (s, way), -1: (s, way)}`` by rudder side: the earliest arrival (s after now;
         ``inf`` when none within the look-ahead) within ``tolerance`` (rad) of ``target`` (rad,
         any wrapping) of the roll-out with full positive (+1) or negative (-1) rudder, and the
@@ -67,7 +67,7 @@ class TurnDirection:
         out = {}
         psi0 = float(x0[self.i_psi])
         for side in (1, -1):
-            psi = self.headings(x0, d_meas, side * self.ms.angle, current, dist, env, gain)
+            psi = self.headings(x0, d_meas, side * self.ms.angle, inputs)
             near = np.nonzero(np.abs(wrap_pi(target - psi)) < tolerance)[0]
             out[side] = (math.inf, 0)
             if len(near) and np.isfinite(psi[: near[0] + 1]).all():
@@ -85,10 +85,8 @@ class TurnDirection:
                 out[way] = min(out[way], t)
         return out
 
-    def arrivals(
-        self, x0, d_meas: float, target: float, tolerance: float, current, dist, env, gain: float = 1.0
-    ) -> dict:
+    def arrivals(self, x0, d_meas: float, target: float, tolerance: float, inputs: ModelInputs) -> dict:
         """``{+1: s, -1: s}``: the earliest arrival (s after now; ``inf`` when none within the
         look-ahead) within ``tolerance`` (rad) of ``target`` (rad, any wrapping) of a
         full-rudder roll-out turning the positive (+1) or negative (-1) way round."""
-        return self.by_way(self.rollouts(x0, d_meas, target, tolerance, current, dist, env, gain))
+        return self.by_way(self.rollouts(x0, d_meas, target, tolerance, inputs))
