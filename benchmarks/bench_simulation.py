@@ -6,7 +6,10 @@ repeats of the closed loop alone and including recording.  Targets: >= 5,000 x r
 the default study's regular waves, >= 2,000 x in a JONSWAP sea of 100 components (the same
 study with Hs 0.2 m, Tp 2.26 s; the irregular-sea plant compiled for 100 components).
 
-    python benchmarks/bench_simulation.py [--repeats 7]
+    python benchmarks/bench_simulation.py [--repeats 7] [--note "2 cores, busy"] [--no-json]
+
+The figures are also written to ``benchmarks/results/simulation.json`` (``benchmarks/report.py``
+renders it into ``docs/benchmarks.md``).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import argparse
 import os
 import platform
 import statistics
+import sys
 import time
 from dataclasses import replace
 
@@ -26,18 +30,55 @@ from wdr_control.simulation import simulate
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--note", default="", help="how busy the machine was (written into the JSON)")
+    ap.add_argument(
+        "--no-json", action="store_true", help="print only; do not write benchmarks/results/simulation.json"
+    )
     args = ap.parse_args()
     study = load_study(default_study_path())
-    bench(study, args.repeats, 5000)
+    rows = [bench(study, args.repeats, 5000)]
     # fmt: off
     sea = Waves(0.2, 8.0, 0.0, spectrum="jonswap", significant_height_m=0.2, peak_period_s=2.26, gamma=3.3,
                 components=100, seed=1)
     # fmt: on
-    bench(replace(study, name="default-jonswap-100", waves=sea), args.repeats, 2000)
+    rows.append(bench(replace(study, name="default-jonswap-100", waves=sea), args.repeats, 2000))
+    if not args.no_json:
+        print(f"wrote {_write_json(args, rows)}")
 
 
-def bench(study, repeats: int, target: float) -> None:
-    """Time the study's PID run ``repeats`` times and print the real-time factors."""
+def _write_json(args, rows: list[dict]):
+    """``benchmarks/results/simulation.json`` (format: ``benchmarks/report.py``)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from report import column, figure, write_result
+
+    columns = [
+        column("scenario", "scenario"),
+        column("duration_s", "simulated", "s"),
+        column("dt_s", "dt", "s"),
+        column("first_run_s", "first run (incl. any build)", "s"),
+        column("loop_median_ms", "closed loop, median", "ms"),
+        column("rtf_loop", "real-time factor, loop"),
+        column("rtf_loop_best", "best"),
+        column("total_median_ms", "incl. recording, median", "ms"),
+        column("rtf_total", "real-time factor, incl. recording"),
+        column("target_rtf", "target"),
+        column("met", "met"),
+    ]
+    figures = [figure(f"{r['scenario']}: real-time factor incl. recording", r["rtf_total"], "x real time",
+                      f">= {r['target_rtf']:,.0f}") for r in rows]  # fmt: skip
+    return write_result(
+        "simulation",
+        "Wave-resolved plant with the paper PID in the loop (benchmarks/bench_simulation.py)",
+        f"python benchmarks/bench_simulation.py --repeats {args.repeats}",
+        [{"title": f"600-s closed loops, median of {args.repeats} repeats", "columns": columns, "rows": rows}],
+        figures,
+        settings={"repeats": args.repeats, "controller": "pid-paper"},
+        note=args.note,
+    )
+
+
+def bench(study, repeats: int, target: float) -> dict:
+    """Time the study's PID run ``repeats`` times, print the real-time factors and return them."""
     spec = next(s for s in study.controllers if s.type == "pid")
     t0 = time.perf_counter()
     simulate(study, spec)
@@ -68,6 +109,19 @@ def bench(study, repeats: int, target: float) -> None:
     )
     rtf = dur / statistics.median(total)
     print(f"target >= {target:,.0f} x real time: {'met' if rtf >= target else 'NOT met'}\n")
+    return {
+        "scenario": study.name,
+        "duration_s": dur,
+        "dt_s": study.dt_s,
+        "first_run_s": first,
+        "loop_median_ms": statistics.median(loop) * 1e3,
+        "rtf_loop": dur / statistics.median(loop),
+        "rtf_loop_best": dur / min(loop),
+        "total_median_ms": statistics.median(total) * 1e3,
+        "rtf_total": rtf,
+        "target_rtf": target,
+        "met": "yes" if rtf >= target else "no",
+    }
 
 
 if __name__ == "__main__":
