@@ -115,7 +115,8 @@ def main(argv=None) -> int:
     t_rti, u_rti = replay(ctl.qp_solver, ctl.ms, rec[1:])
     rows["rti (condensed + daqp)"] = t_rti, u_rti, u_rti
     t0 = time.perf_counter()
-    alt = make_controller(_spec(study, solver="rti-qrqp"), study)
+    # the replay uses the recorded problems' RK4 step count only: build just that one
+    alt = make_controller(_spec(study, solver="rti-qrqp", max_substeps=ctl.substeps), study)
     qrqp_setup = time.perf_counter() - t0
     print(f"rti-qrqp setup {qrqp_setup:.1f} s (fresh C build {alt.build_s:.1f} s)")
     rows["rti-qrqp (sparse, qrqp)"] = (*replay(alt.qp_solver, alt.ms, rec[1:]), u_rti)
