@@ -363,3 +363,169 @@ def test_analysis_commands_honour_no_plugins(tmp_path, capsys, cmd):
         capsys, [cmd, str(study), "--no-plugins", "--no-plots", "--json"], str(study), "controllers[1].type"
     )
     assert not marker.exists()
+
+
+# ------------------------------------------------------------------ values with no physical sense
+STUDY_VALUES = [
+    ("heading_deg = 20.0", "heading_deg = 1e308", "setpoint.heading_deg", "3600"),
+    ("heading_deg = 20.0", "schedule = [[0.0, 20.0], [2.0, 1e300]]", "setpoint.schedule", "3600"),
+    ("[setpoint]", "[initial]\nheading_float_deg = 1e308\n[setpoint]", "initial.heading_float_deg", "3600"),
+    ("[setpoint]", "[initial]\nheading_glider_deg = -1e308\n[setpoint]", "initial.heading_glider_deg", "3600"),
+    ("[setpoint]", "[sensors]\nheading_std_deg = 1e308\n[setpoint]", "sensors.heading_std_deg", "90"),
+    ("[setpoint]", "[sensors]\nyaw_rate_std_deg_s = 1e308\n[setpoint]", "sensors.yaw_rate_std_deg_s", "90"),
+    ("[setpoint]", "[sensors]\ngps_velocity_std_mps = 1e308\n[setpoint]", "sensors.gps_velocity_std_mps", "10"),
+    ("[setpoint]", "[sensors]\nseed = 1180591620717411303424\n[setpoint]", "sensors.seed", "9223372036854775807"),
+    ("[setpoint]", "[current]\nspeed_mps = 0.1\ndirection_deg = 1e308\n[setpoint]", "current.direction_deg", "3600"),
+]
+
+
+@pytest.mark.parametrize("old,new,key,bound", STUDY_VALUES, ids=[v[2] for v in STUDY_VALUES])
+def test_study_values_without_physical_sense_are_refused(tmp_path, capsys, old, new, key, bound):
+    """Issue 20, 5: the study reader refuses them, naming the file, the key and the bound."""
+    p = tmp_path / "s.toml"
+    text = PID_STUDY.format(name="s")
+    assert old in text
+    p.write_text(text.replace(old, new, 1))
+    _one_line_exit2(capsys, ["run", str(p), "--out", str(tmp_path / "o"), "--no-plots"], str(p), f"'{key}'", bound)
+    assert not (tmp_path / "o").exists()
+
+
+MODEL_VALUES = [
+    ("mass_float_kg = 55.0", "1e308", "vehicle.mass_float_kg"),
+    ("mass_float_kg = 55.0", "1e-300", "vehicle.mass_float_kg"),
+    ("mass_glider_kg = 40.0", "1e308", "vehicle.mass_glider_kg"),
+    ("yaw_inertia_float_kgm2 = 90.0", "1e-300", "vehicle.yaw_inertia_float_kgm2"),
+    ("weight_in_water_glider_n = 239.0", "1e308", "vehicle.weight_in_water_glider_n"),
+    ("umbilical_length_m = 4.0", "1e308", "vehicle.umbilical_length_m"),
+    ("umbilical_length_m = 4.0", "1e-300", "vehicle.umbilical_length_m"),
+    ("rudder_area_m2 = 0.035", "1e308", "vehicle.rudder_area_m2"),
+    ("rudder_area_m2 = 0.035", "1e-300", "vehicle.rudder_area_m2"),
+    ("water_density_kgm3 = 1025.0", "1e-300", "vehicle.water_density_kgm3"),
+    ("lift_slope_per_rad = 2.5", "1e308", "rudder.lift_slope_per_rad"),
+    ("lift_slope_per_rad = 2.5", "1e-300", "rudder.lift_slope_per_rad"),
+    ("arm_m = 1.0", "1e308", "rudder.arm_m"),
+    ("max_rate_deg_s = 10.0", "1e-300", "rudder.max_rate_deg_s"),
+    ("surge_quadratic_nsspmm = 185.6", "1e308", "hydro.float.surge_quadratic_nsspmm"),
+    ("yaw_ratio = 0.3", "1e308", "added_mass.yaw_ratio"),
+    ("operating_speed_mps = 0.3", "1e-300", "thrust.operating_speed_mps"),
+    ("reference_height_m = 0.2", "1e308", "thrust.reference_height_m"),
+    ("height_exponent = 2.0", "1e308", "thrust.height_exponent"),
+    ("table_n = [[16.12,", "table_n = [[1e308,", "thrust.table_n"),
+    ("wave_lengths_m = [6.0, 8.0, 10.0]", "wave_lengths_m = [6.0, 8.0, 1e308]", "thrust.wave_lengths_m"),
+    ("air_density_kgm3 = 1.225", "1e308", "windage.air_density_kgm3"),
+    ("sway_area_m2 = 0.35", "1e308", "windage.sway_area_m2"),
+]
+
+
+@pytest.mark.parametrize("old,value,key", MODEL_VALUES, ids=[f"{v[2]}={v[1][:8]}" for v in MODEL_VALUES])
+def test_model_values_without_physical_sense_are_refused_by_the_model_reader(tmp_path, capsys, old, value, key):
+    """Issue 20, 5: 1e308 / 1e-300 in a model file is refused when the model is read, naming
+    the model file and key and the bounds -- not later as a plant that 'left the model's range'."""
+    from wdr_control.settings import shipped_file
+
+    text = shipped_file("models", "ocean_rambler").read_text()
+    assert old in text
+    new = old if "[" in old else f"{old.split(' = ')[0]} = {value}"
+    if "[" in old:
+        new = value
+    (tmp_path / "boat.toml").write_text(text.replace(old, new, 1))
+    p = tmp_path / "s.toml"
+    p.write_text(PID_STUDY.format(name="s").replace("dt_s = 0.05", 'dt_s = 0.05\nmodel = "boat.toml"'))
+    line = _one_line_exit2(capsys, ["run", str(p), "--out", str(tmp_path / "o"), "--no-plots"], f"'{key}'")
+    assert str(tmp_path / "boat.toml") in line
+    assert "left the model" not in line and "[waves]" not in line
+
+
+def test_every_model_key_has_physical_bounds():
+    """Each number the model reader takes has a (min, max) in BOUNDS, min < max, both finite."""
+    from wdr_control.settings import model_file, shipped_file
+
+    text = shipped_file("models", "ocean_rambler").read_text()
+    data = __import__("tomllib").loads(text)
+    seen = []
+
+    def walk(node, prefix):
+        for k, v in node.items():
+            key = f"{prefix}.{k}" if prefix else k
+            if isinstance(v, dict):
+                walk(v, key)
+            elif isinstance(v, (int, float)) and not isinstance(v, bool) or isinstance(v, list):
+                seen.append(key.replace("hydro.float.", "hydro.<body>.").replace("hydro.glider.", "hydro.<body>."))
+
+    walk(data, "")
+    missing = [k for k in seen if k not in model_file.BOUNDS]
+    assert missing == []
+    assert all(np.isfinite(lo) and np.isfinite(hi) and lo < hi for lo, hi in model_file.BOUNDS.values())
+
+
+def test_a_scaled_plant_value_out_of_bounds_names_the_study_key(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text(PID_STUDY.format(name="s") + '[plant.scale]\n"vehicle.rudder_area_m2" = 1e-300\n')
+    _one_line_exit2(
+        capsys, ["run", str(p), "--out", str(tmp_path / "o")], str(p), 'plant.scale."vehicle.rudder_area_m2"'
+    )
+
+
+@pytest.mark.parametrize("where", ["config", "model", "study model", "plant model"])
+def test_a_reference_to_a_file_that_is_not_toml_names_the_study_key(tmp_path, capsys, where):
+    """Issue 20, 5: ``config = "/etc/passwd"`` names the study file and the key that referred
+    to it (and the file it names), not only the passwd file."""
+    junk = tmp_path / "passwd"
+    junk.write_text("root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/usr/sbin:/usr/sbin/nologin\n")
+    text = PID_STUDY.format(name="s")
+    key = {
+        "config": "controllers[0].config",
+        "model": "controllers[0].model",
+        "study model": "model",
+        "plant model": "plant.model",
+    }[where]
+    if where == "config":
+        text = text.replace('config = "pid_paper"', f'config = "{junk}"')
+    elif where == "model":
+        text = text.replace('config = "pid_paper"', f'config = "pid_paper"\nmodel = "{junk}"')
+    elif where == "study model":
+        text = text.replace("dt_s = 0.05", f'dt_s = 0.05\nmodel = "{junk}"')
+    else:
+        text += f'[plant]\nmodel = "{junk}"\n'
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    line = _one_line_exit2(capsys, ["run", str(p), "--out", str(tmp_path / "o")], f"{p}: key '{key}'", str(junk))
+    assert "not valid TOML" in line
+
+
+@pytest.mark.parametrize("deep", ["[" * 3000 + "]" * 3000, "{a = " * 600 + "1" + "}" * 600, "[" * 40 + "]" * 40])
+def test_deeply_nested_toml_is_one_line(tmp_path, capsys, deep):
+    """Issue 20, 5: deeply nested TOML (RecursionError in the parser, or deeper than any
+    input file needs) is one line naming the file, exit 2."""
+    p = tmp_path / "s.toml"
+    p.write_text(PID_STUDY.format(name="s").replace("heading_deg = 20.0", f"schedule = {deep}"))
+    line = _one_line_exit2(capsys, ["run", str(p), "--out", str(tmp_path / "o")], str(p), "nested")
+    assert "Recursion" not in line
+
+
+SWEEP_BAD = [
+    ('"sensors.seed" = { integers = [0, 1180591620717411303424] }', 'vary."sensors.seed".integers', "64-bit"),
+    ('"sensors.seed" = { integers = [-1180591620717411303424, 0] }', 'vary."sensors.seed".integers', "64-bit"),
+    ('"waves.height_m" = { uniform = [-1e308, 1e308] }', 'vary."waves.height_m".uniform', "finite"),
+    ('"sensors.seed" = [1180591620717411303424]', 'vary."sensors.seed"', "sensors.seed"),
+    ('"setpoint.heading_deg" = { normal = [0.0, 1e308] }', 'vary."setpoint.heading_deg"', "3600"),
+]
+
+
+@pytest.mark.parametrize("line,key,needle", SWEEP_BAD, ids=[b[1] for b in SWEEP_BAD])
+def test_sweep_numbers_out_of_range_are_one_line(tmp_path, capsys, line, key, needle):
+    """Issue 20, 5: ``integers = [0, 2**70]`` (and friends) in a sweep file: one line naming
+    the sweep file and key, exit 2, nothing run."""
+    (tmp_path / "base.toml").write_text(PID_STUDY.format(name="base"))
+    p = tmp_path / "sw.toml"
+    p.write_text(f'name = "sw"\nbase = "base.toml"\nsamples = 2\nseed = 1\n[vary]\n{line}\n')
+    _one_line_exit2(
+        capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o"), "--no-plots"], str(p), key, needle
+    )
+
+
+def test_sweep_seed_beyond_64_bits_is_one_line(tmp_path, capsys):
+    (tmp_path / "base.toml").write_text(PID_STUDY.format(name="base"))
+    p = tmp_path / "sw.toml"
+    p.write_text('name = "sw"\nbase = "base.toml"\nseed = 1180591620717411303424\n[vary]\n"waves.height_m" = [0.1]\n')
+    _one_line_exit2(capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")], str(p), "'seed'")

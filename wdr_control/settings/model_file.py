@@ -18,22 +18,80 @@ from ..model.params import BodyHydro, ModelParams
 from ..model.sea import GRAVITY
 from .toml_reader import TableReader, read_toml
 
+#: Physical bounds of every number of a model file, ``(min, max)`` by ``table.key`` (body tables
+#: ``hydro.float`` and ``hydro.glider`` share ``hydro.<body>``).  Wide -- from a toy model to
+#: a ship far larger than any wave glider -- but a value outside them (``1e308`` kg, a
+#: ``1e-300`` m^2 rudder) is a mistake, refused here with the file and key instead of later as
+#: a plant that "left the model's range".
+BOUNDS: dict[str, tuple[float, float]] = {
+    "vehicle.mass_float_kg": (0.01, 1e5),
+    "vehicle.mass_glider_kg": (0.01, 1e5),
+    "vehicle.float_cg_x_m": (-100.0, 100.0),
+    "vehicle.yaw_inertia_float_kgm2": (1e-4, 1e7),
+    "vehicle.yaw_inertia_glider_kgm2": (1e-4, 1e7),
+    "vehicle.weight_in_water_glider_n": (0.01, 1e6),
+    "vehicle.umbilical_length_m": (0.1, 100.0),
+    "vehicle.rudder_area_m2": (1e-4, 100.0),
+    "vehicle.water_density_kgm3": (500.0, 2000.0),
+    "added_mass.horizontal_ratio": (0.0, 100.0),
+    "added_mass.vertical_ratio": (0.0, 100.0),
+    "added_mass.yaw_ratio": (0.0, 100.0),
+    "added_mass.float_sway_ratio": (0.0, 100.0),
+    "hydro.averaged_orbital_ratio": (0.0, 1.0),
+    "hydro.<body>.surge_linear_nspm": (0.0, 1e7),
+    "hydro.<body>.surge_quadratic_nsspmm": (0.0, 1e7),
+    "hydro.<body>.sway_linear_nspm": (0.0, 1e7),
+    "hydro.<body>.sway_quadratic_nsspmm": (0.0, 1e7),
+    "hydro.<body>.heave_linear_nspm": (0.0, 1e7),
+    "hydro.<body>.heave_quadratic_nsspmm": (0.0, 1e7),
+    "hydro.<body>.lateral_center_aft_m": (-100.0, 100.0),
+    "hydro.<body>.yaw_linear_nmsprad": (0.0, 1e8),
+    "hydro.<body>.yaw_quadratic_nms2prad2": (0.0, 1e8),
+    "hydro.<body>.sideslip_moment_kg": (0.0, 1e6),
+    "rudder.lift_slope_per_rad": (1e-3, 20.0),
+    "rudder.drag_zero": (0.0, 10.0),
+    "rudder.drag_quadratic_per_rad2": (0.0, 100.0),
+    "rudder.arm_m": (1e-3, 100.0),
+    "rudder.max_angle_deg": (0.01, 90.0),
+    "rudder.max_rate_deg_s": (0.01, 1000.0),
+    "rudder.stall_angle_deg": (0.01, 90.0),
+    "thrust.reference_height_m": (1e-3, 10.0),
+    "thrust.reference_length_m": (0.1, 1e4),
+    "thrust.wave_lengths_m": (0.1, 1e4),
+    "thrust.umbilical_lengths_m": (0.1, 100.0),
+    "thrust.table_n": (0.0, 1e6),
+    "thrust.height_exponent": (0.0, 10.0),
+    "thrust.operating_speed_mps": (1e-3, 10.0),
+    "thrust.speed_sensitivity": (0.0, 100.0),
+    "windage.air_density_kgm3": (0.01, 10.0),
+    "windage.surge_area_m2": (0.0, 100.0),
+    "windage.sway_area_m2": (0.0, 100.0),
+    "windage.center_of_effort_aft_m": (-100.0, 100.0),
+    "hydro.averaged_orbital_ratio_table": (0.1, 1e4),  # wave lengths m (ratios: [0, 2])
+}
+
+
+def _num(r: TableReader, table: str, name: str, default: float | None = None, **kw) -> float:
+    """``r.number`` within the key's :data:`BOUNDS`."""
+    lo, hi = BOUNDS[f"{table}.{name}"]
+    return r.number(name, default, min=lo, max=hi, **kw)
+
 
 def _body(r: TableReader | None) -> BodyHydro:
     if r is None:
         return BodyHydro()
-    nn = dict(nonnegative=True)
+    t = "hydro.<body>"
     b = BodyHydro(
-        surge_linear=r.number("surge_linear_nspm", 0.0, **nn, unit="N s/m"),
-        surge_quadratic=r.number("surge_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
-        sway_linear=r.number("sway_linear_nspm", 0.0, **nn, unit="N s/m"),
-        sway_quadratic=r.number("sway_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
-        heave_linear=r.number("heave_linear_nspm", 0.0, **nn, unit="N s/m"),
-        heave_quadratic=r.number("heave_quadratic_nsspmm", 0.0, **nn, unit="N s^2/m^2"),
-        lateral_center_aft=r.number("lateral_center_aft_m", 0.0, unit="m"),
-        yaw_linear=r.number("yaw_linear_nmsprad", 0.0, **nn, unit="N m s/rad"),
-        yaw_quadratic=r.number("yaw_quadratic_nms2prad2", 0.0, **nn, unit="N m s^2/rad^2"),
-        sideslip_moment=r.number("sideslip_moment_kg", 0.0, **nn, unit="kg"),
+        surge_linear=_num(r, t, "surge_linear_nspm", 0.0, unit="N s/m"),
+        surge_quadratic=_num(r, t, "surge_quadratic_nsspmm", 0.0, unit="N s^2/m^2"),
+        sway_linear=_num(r, t, "sway_linear_nspm", 0.0, unit="N s/m"),
+        sway_quadratic=_num(r, t, "sway_quadratic_nsspmm", 0.0, unit="N s^2/m^2"),
+        heave_linear=_num(r, t, "heave_linear_nspm", 0.0, unit="N s/m"),
+        heave_quadratic=_num(r, t, "heave_quadratic_nsspmm", 0.0, unit="N s^2/m^2"),
+        lateral_center_aft=_num(r, t, "lateral_center_aft_m", 0.0, unit="m"),
+        yaw_linear=_num(r, t, "yaw_linear_nmsprad", 0.0, unit="N m s/rad"),
+        yaw_quadratic=_num(r, t, "yaw_quadratic_nms2prad2", 0.0, unit="N m s^2/rad^2"),
+        sideslip_moment=_num(r, t, "sideslip_moment_kg", 0.0, unit="kg"),
     )
     r.finish()
     return b
@@ -122,24 +180,23 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     top = TableReader(data, path)
     name = top.string("name", path.stem)
     v = top.table("vehicle", required=True)
-    pos = dict(positive=True)
-    m_F = v.number("mass_float_kg", required=True, **pos, unit="kg")
-    m_G = v.number("mass_glider_kg", required=True, **pos, unit="kg")
-    x_F = v.number("float_cg_x_m", 0.0, unit="m")
-    Iz_F = v.number("yaw_inertia_float_kgm2", required=True, **pos, unit="kg m^2")
-    Iz_G = v.number("yaw_inertia_glider_kgm2", required=True, **pos, unit="kg m^2")
-    W = v.number("weight_in_water_glider_n", required=True, **pos, unit="N")
-    L = v.number("umbilical_length_m", required=True, **pos, unit="m")
-    S = v.number("rudder_area_m2", required=True, **pos, unit="m^2")
-    rho = v.number("water_density_kgm3", 1025.0, **pos, unit="kg/m^3")
+    m_F = _num(v, "vehicle", "mass_float_kg", required=True, unit="kg")
+    m_G = _num(v, "vehicle", "mass_glider_kg", required=True, unit="kg")
+    x_F = _num(v, "vehicle", "float_cg_x_m", 0.0, unit="m")
+    Iz_F = _num(v, "vehicle", "yaw_inertia_float_kgm2", required=True, unit="kg m^2")
+    Iz_G = _num(v, "vehicle", "yaw_inertia_glider_kgm2", required=True, unit="kg m^2")
+    W = _num(v, "vehicle", "weight_in_water_glider_n", required=True, unit="N")
+    L = _num(v, "vehicle", "umbilical_length_m", required=True, unit="m")
+    S = _num(v, "vehicle", "rudder_area_m2", required=True, unit="m^2")
+    rho = _num(v, "vehicle", "water_density_kgm3", 1025.0, unit="kg/m^3")
     v.finish()
 
     am = top.table("added_mass")
     if am is not None:
-        a_h = am.number("horizontal_ratio", 0.1, nonnegative=True)
-        a_v = am.number("vertical_ratio", 2.1, nonnegative=True)
-        a_y = am.number("yaw_ratio", 0.0, nonnegative=True)
-        a_s = am.number("float_sway_ratio", a_h, nonnegative=True)
+        a_h = _num(am, "added_mass", "horizontal_ratio", 0.1)
+        a_v = _num(am, "added_mass", "vertical_ratio", 2.1)
+        a_y = _num(am, "added_mass", "yaw_ratio", 0.0)
+        a_s = _num(am, "added_mass", "float_sway_ratio", a_h)
         am.finish()
     else:
         a_h, a_v, a_y, a_s = 0.1, 2.1, 0.0, 0.1
@@ -151,41 +208,45 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
         )
     fl = _body(hy.table("float", required=True))
     gl = _body(hy.table("glider", required=True))
-    orb_ratio = hy.number("averaged_orbital_ratio", 0.0, min=0.0, max=1.0)
+    orb_ratio = _num(hy, "hydro", "averaged_orbital_ratio", 0.0)
     orb_table = _orbital_table(hy)
     hy.finish()
 
     rd = top.table("rudder", required=True)
-    CL = rd.number("lift_slope_per_rad", required=True, **pos, unit="1/rad")
-    CD0 = rd.number("drag_zero", 0.0, nonnegative=True)
-    CD2 = rd.number("drag_quadratic_per_rad2", 0.0, nonnegative=True, unit="1/rad^2")
-    arm = rd.number("arm_m", required=True, **pos, unit="m")
-    dmax = rd.number("max_angle_deg", 30.0, positive=True, max=90.0, unit="deg")
-    rmax = rd.number("max_rate_deg_s", 10.0, positive=True, unit="deg/s")
-    stall = rd.number("stall_angle_deg", 40.0, positive=True, max=90.0, unit="deg")
+    CL = _num(rd, "rudder", "lift_slope_per_rad", required=True, unit="1/rad")
+    CD0 = _num(rd, "rudder", "drag_zero", 0.0)
+    CD2 = _num(rd, "rudder", "drag_quadratic_per_rad2", 0.0, unit="1/rad^2")
+    arm = _num(rd, "rudder", "arm_m", required=True, unit="m")
+    dmax = _num(rd, "rudder", "max_angle_deg", 30.0, unit="deg")
+    rmax = _num(rd, "rudder", "max_rate_deg_s", 10.0, unit="deg/s")
+    stall = _num(rd, "rudder", "stall_angle_deg", 40.0, unit="deg")
     rd.finish()
 
     th = top.table("thrust", required=True)
-    H_ref = th.number("reference_height_m", 0.2, **pos, unit="m")
-    lam_ref = th.number("reference_length_m", 8.0, **pos, unit="m")
+    H_ref = _num(th, "thrust", "reference_height_m", 0.2, unit="m")
+    lam_ref = _num(th, "thrust", "reference_length_m", 8.0, unit="m")
     lens = th.raw("wave_lengths_m")
     umbs = th.raw("umbilical_lengths_m")
     tab = th.raw("table_n")
 
-    def _vec(val, key):
+    def _vec(val, key, unit):
+        lo, hi = BOUNDS[f"thrust.{key}"]
         if (
             not isinstance(val, list)
             or not val
+            or len(val) > 1000
             or any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) for x in val)
         ):
-            raise th.error(key, "expected a non-empty array of finite numbers")
+            raise th.error(key, "expected a non-empty array of at most 1000 finite numbers")
         out = tuple(float(x) for x in val)
+        if any(not lo <= x <= hi for x in out):
+            raise th.error(key, f"values must lie in [{lo:g}, {hi:g}] {unit}")
         if any(b <= a for a, b in zip(out, out[1:])):
             raise th.error(key, "values must be strictly increasing")
         return out
 
-    lens = _vec(lens, "wave_lengths_m")
-    umbs = _vec(umbs, "umbilical_lengths_m")
+    lens = _vec(lens, "wave_lengths_m", "m")
+    umbs = _vec(umbs, "umbilical_lengths_m", "m")
     if (
         not isinstance(tab, list)
         or len(tab) != len(lens)
@@ -193,9 +254,9 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     ):
         raise th.error("table_n", f"expected {len(lens)} rows (wave lengths) of {len(umbs)} values (umbilical lengths)")
     table = tuple(_vec_plain(row, th) for row in tab)
-    n_exp = th.number("height_exponent", 2.0, nonnegative=True)
-    u_op = th.number("operating_speed_mps", 0.3, **pos, unit="m/s")
-    k_u = th.number("speed_sensitivity", 0.5, nonnegative=True)
+    n_exp = _num(th, "thrust", "height_exponent", 2.0)
+    u_op = _num(th, "thrust", "operating_speed_mps", 0.3, unit="m/s")
+    k_u = _num(th, "thrust", "speed_sensitivity", 0.5)
     pulse = th.string("pulse", "mean", choices=("mean", "heave_squared"))
     th.finish()
 
@@ -203,10 +264,10 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     windage = {}
     if wa is not None:
         windage = dict(
-            air_density=wa.number("air_density_kgm3", 1.225, **pos, unit="kg/m^3"),
-            windage_surge=wa.number("surge_area_m2", 0.0, nonnegative=True, unit="m^2"),
-            windage_sway=wa.number("sway_area_m2", 0.0, nonnegative=True, unit="m^2"),
-            windage_aft=wa.number("center_of_effort_aft_m", 0.0, unit="m"),
+            air_density=_num(wa, "windage", "air_density_kgm3", 1.225, unit="kg/m^3"),
+            windage_surge=_num(wa, "windage", "surge_area_m2", 0.0, unit="m^2"),
+            windage_sway=_num(wa, "windage", "sway_area_m2", 0.0, unit="m^2"),
+            windage_aft=_num(wa, "windage", "center_of_effort_aft_m", 0.0, unit="m"),
         )
         wa.finish()
 
@@ -236,8 +297,9 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
 
 
 def _vec_plain(row, th: TableReader) -> tuple[float, ...]:
-    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not (0 <= x < math.inf) for x in row):
-        raise th.error("table_n", "thrust values must be finite non-negative numbers (N)")
+    lo, hi = BOUNDS["thrust.table_n"]
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not (lo <= x <= hi) for x in row):
+        raise th.error("table_n", f"thrust values must be finite numbers in [{lo:g}, {hi:g}] N")
     return tuple(float(x) for x in row)
 
 
@@ -249,7 +311,7 @@ def _orbital_table(hy: TableReader) -> tuple | None:
     if rows is None:
         return None
     key = "averaged_orbital_ratio_table"
-    ok = isinstance(rows, list) and len(rows) >= 1
+    ok = isinstance(rows, list) and 1 <= len(rows) <= 1000
     ok = ok and all(
         isinstance(r, list)
         and len(r) == 3
@@ -261,8 +323,11 @@ def _orbital_table(hy: TableReader) -> tuple | None:
             key, "expected an array of [wave length m, ratio with the waves, ratio against them] rows of finite numbers"
         )
     lens = [float(r[0]) for r in rows]
+    lo, hi = BOUNDS["hydro.averaged_orbital_ratio_table"]
     if any(v <= 0 for v in lens) or any(b <= a for a, b in zip(lens, lens[1:])):
         raise hy.error(key, "wave lengths must be positive and strictly increasing")
+    if any(not lo <= v <= hi for v in lens):
+        raise hy.error(key, f"wave lengths must lie in [{lo:g}, {hi:g}] m")
     if any(not 0.0 <= float(x) <= 2.0 for r in rows for x in r[1:]):
         raise hy.error(key, "ratios must lie in [0, 2]")
     rows = sorted(rows, key=lambda r: -float(r[0]))  # longer waves: lower frequency first

@@ -33,6 +33,15 @@ MAX_WAVE_HEIGHT_M = 1.0
 MAX_STEEPNESS = 1.0 / 7.0
 #: Memory a single run may ask for (bytes).
 MAX_RUN_BYTES = 2 * 2**30
+#: Largest |heading| or |direction| accepted (deg): ten turns either way (headings are unwrapped).
+MAX_ANGLE_DEG = 3600.0
+#: Largest compass noise (standard deviation, deg) and gyro noise (deg/s) accepted.
+MAX_HEADING_STD_DEG = 90.0
+MAX_YAW_RATE_STD_DEG_S = 90.0
+#: Largest GPS velocity noise (standard deviation, m/s) accepted.
+MAX_GPS_STD_MPS = 10.0
+#: Largest random seed accepted (a 64-bit signed integer, as TOML's integers).
+MAX_SEED = 2**63 - 1
 
 
 def run_memory_bytes(duration_s: float, dt_s: float, record_dt_s: float) -> float:
@@ -211,13 +220,16 @@ def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
     if model_ref is not None:
         if not isinstance(model_ref, str):
             raise ConfigError(path, f"{prefix}.model", "expected a model file name or path")
-        own_model = load_model_file(resolve_named_file(model_ref, "models", path, f"{prefix}.model"))
+        own_model = _referred(
+            load_model_file, resolve_named_file(model_ref, "models", path, f"{prefix}.model"), path, f"{prefix}.model"
+        )
     cfg = study_keys.pop("config", None)
     if cfg is not None:
         if not isinstance(cfg, str):
             raise ConfigError(path, f"{prefix}.config", "expected a controller file name or path")
         cpath = resolve_named_file(cfg, "controllers", path, f"{prefix}.config")
-        settings.update(read_toml(cpath))
+        data = _referred(read_toml, cpath, path, f"{prefix}.config")
+        settings.update(data)
         source = str(cpath)
     if study_keys:
         source = source if cfg is None else f"{source} (overridden by {path})"
@@ -239,6 +251,18 @@ def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
     return ControllerSpec(name=name, type=ctype, settings=settings, source=source, cls=cls, model=own_model)
 
 
+def _referred(load, ref_path: Path, path: Path, key: str):
+    """``load(ref_path)``; a problem with the referred file as a whole (not TOML, not UTF-8,
+    too large: no key of its own) is reported against the study ``path`` and its ``key`` that
+    named it, with the referred file in the message."""
+    try:
+        return load(ref_path)
+    except ConfigError as exc:
+        if exc.key is None and exc.path == str(ref_path):
+            raise ConfigError(path, key, f"{ref_path}: {exc.message}") from None
+        raise
+
+
 def _plant_model(top: TableReader, path: Path, model_ref: str, model: ModelParams) -> ModelParams:
     """The ``[plant]`` table: the true vehicle (default: the study's model, unchanged)."""
     pr = top.table("plant")
@@ -251,9 +275,13 @@ def _plant_model(top: TableReader, path: Path, model_ref: str, model: ModelParam
     if ref == model_ref and scale is None and setv is None:
         return model
     mpath = resolve_named_file(ref, "models", path, "plant.model")
-    return load_model_file(
-        mpath, scale=_flat(scale.data) if scale else None, set=_flat(setv.data) if setv else None, source=path
-    )
+
+    def load(p: Path) -> ModelParams:
+        return load_model_file(
+            p, scale=_flat(scale.data) if scale else None, set=_flat(setv.data) if setv else None, source=path
+        )
+
+    return _referred(load, mpath, path, "plant.model")
 
 
 def _flat(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -276,10 +304,18 @@ def _setpoint(r: TableReader | None) -> Setpoint | None:
         raise r.error("schedule", "give either heading_deg or schedule, not both")
     if r.has("schedule"):
         sched = r.pairs("schedule", unit=("s", "deg"))
+        for t, h in sched:
+            if t > MAX_DURATION_S:
+                raise r.error("schedule", f"times must be <= {MAX_DURATION_S:g} s, got {t:g}")
+            if abs(h) > MAX_ANGLE_DEG:
+                raise r.error(
+                    "schedule",
+                    f"headings must lie in [-{MAX_ANGLE_DEG:g}, {MAX_ANGLE_DEG:g}] deg, got {h:g} at {t:g} s",
+                )
         if sched[0][0] > 0:
             sched = [(0.0, sched[0][1])] + sched
     else:
-        sched = [(0.0, r.number("heading_deg", required=True, unit="deg"))]
+        sched = [(0.0, r.number("heading_deg", required=True, min=-MAX_ANGLE_DEG, max=MAX_ANGLE_DEG, unit="deg"))]
     preview = r.number("preview_s", 0.0, nonnegative=True, max=MAX_DURATION_S, unit="s")
     r.finish()
     return Setpoint(target=target, schedule=tuple((t, math.radians(h)) for t, h in sched), preview_s=preview)
@@ -293,7 +329,7 @@ def _waves(wr: TableReader | None) -> Waves | None:
     if wr is None:
         return None
     spectrum = wr.string("spectrum", "regular", choices=SPECTRA)
-    wd = wr.number("direction_deg", 0.0, min=-3600.0, max=3600.0, unit="deg")
+    wd = wr.number("direction_deg", 0.0, min=-MAX_ANGLE_DEG, max=MAX_ANGLE_DEG, unit="deg")
     if spectrum == "regular":
         h = wr.number("height_m", required=True, nonnegative=True, max=MAX_WAVE_HEIGHT_M, unit="m")
         lam = wr.number("length_m", required=True, min=1.0, max=500.0, unit="m")
@@ -312,7 +348,7 @@ def _waves(wr: TableReader | None) -> Waves | None:
         gamma = wr.number("gamma", 3.3, min=1.0, max=10.0)
     spread = wr.number("spreading_deg", 0.0, min=0.0, max=80.0, unit="deg")
     n = wr.integer("components", 100, min=1, max=SEA_MAX)
-    seed = wr.integer("seed", 1, min=0)
+    seed = wr.integer("seed", 1, min=0, max=MAX_SEED)
     wr.finish()
     lam = GRAVITY * tp**2 / (2 * math.pi)
     if hs / lam > MAX_STEEPNESS:
@@ -336,7 +372,7 @@ def load_study(path: str | Path) -> Study:
     name = check_name(top.raw("name", path.stem), path, "name")
     model_ref = top.string("model", "ocean_rambler")
     model_path = resolve_named_file(model_ref, "models", path, "model")
-    model = load_model_file(model_path)
+    model = _referred(load_model_file, model_path, path, "model")
     plant_model = _plant_model(top, path, model_ref, model)
     duration = top.number("duration_s", required=True, positive=True, max=MAX_DURATION_S, unit="s")
     dt = top.number("dt_s", 0.05, min=MIN_DT_S, max=1.0, unit="s")
@@ -359,7 +395,7 @@ def load_study(path: str | Path) -> Study:
     wi = top.table("wind")
     if wi is not None:
         ws = wi.number("speed_mps", required=True, nonnegative=True, max=40.0, unit="m/s")
-        wdir = wi.number("direction_deg", 0.0, min=-3600.0, max=3600.0, unit="deg")
+        wdir = wi.number("direction_deg", 0.0, min=-MAX_ANGLE_DEG, max=MAX_ANGLE_DEG, unit="deg")
         wi.finish()
         wind = Wind(ws, math.radians(wdir)) if ws > 0 else None
 
@@ -367,7 +403,7 @@ def load_study(path: str | Path) -> Study:
     cr = top.table("current")
     if cr is not None:
         sp = cr.number("speed_mps", required=True, nonnegative=True, max=3.0, unit="m/s")
-        cd = cr.number("direction_deg", 0.0, unit="deg")
+        cd = cr.number("direction_deg", 0.0, min=-MAX_ANGLE_DEG, max=MAX_ANGLE_DEG, unit="deg")
         on = cr.string("acts_on", "float", choices=("float", "both"))
         cr.finish()
         current = Current(sp, math.radians(cd), on)
@@ -376,8 +412,8 @@ def load_study(path: str | Path) -> Study:
     initial = Initial()
     if ir is not None:
         initial = Initial(
-            math.radians(ir.number("heading_float_deg", 0.0, unit="deg")),
-            math.radians(ir.number("heading_glider_deg", 0.0, unit="deg")),
+            math.radians(ir.number("heading_float_deg", 0.0, min=-MAX_ANGLE_DEG, max=MAX_ANGLE_DEG, unit="deg")),
+            math.radians(ir.number("heading_glider_deg", 0.0, min=-MAX_ANGLE_DEG, max=MAX_ANGLE_DEG, unit="deg")),
             ir.number("speed_mps", 0.0, min=-1.0, max=2.0, unit="m/s"),
         )
         ir.finish()
@@ -388,10 +424,10 @@ def load_study(path: str | Path) -> Study:
     sr = top.table("sensors")
     if sr is not None:
         sensors = Sensors(
-            math.radians(sr.number("heading_std_deg", 0.0, nonnegative=True, unit="deg")),
-            math.radians(sr.number("yaw_rate_std_deg_s", 0.0, nonnegative=True, unit="deg/s")),
-            sr.number("gps_velocity_std_mps", 0.0, nonnegative=True, unit="m/s"),
-            sr.integer("seed", 1, min=0),
+            math.radians(sr.number("heading_std_deg", 0.0, min=0.0, max=MAX_HEADING_STD_DEG, unit="deg")),
+            math.radians(sr.number("yaw_rate_std_deg_s", 0.0, min=0.0, max=MAX_YAW_RATE_STD_DEG_S, unit="deg/s")),
+            sr.number("gps_velocity_std_mps", 0.0, min=0.0, max=MAX_GPS_STD_MPS, unit="m/s"),
+            sr.integer("seed", 1, min=0, max=MAX_SEED),
         )
         sr.finish()
 

@@ -16,7 +16,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from .locate import resolve_named_file, shipped_dir
-from .study import Criteria, load_study, read_criteria
+from .study import MAX_SEED, Criteria, load_study, read_criteria
 from .study import refuse_plugins as refuse_in_study
 from .toml_reader import TableReader, read_toml
 
@@ -113,10 +113,14 @@ def _vary(key: str, value: Any, path: Path, table: str = "vary") -> Vary:
             raise ConfigError(path, f"{where}.{kind}", "expected two numbers [a, b]")
         if kind == "uniform" and not args[0] <= args[1]:
             raise ConfigError(path, f"{where}.{kind}", f"needs lo <= hi, got {args}")
+        if kind == "uniform" and not math.isfinite(float(args[1]) - float(args[0])):
+            raise ConfigError(path, f"{where}.{kind}", f"the range hi - lo must be a finite number, got {args}")
         if kind == "normal" and args[1] < 0:
             raise ConfigError(path, f"{where}.{kind}", f"the standard deviation must be >= 0, got {args[1]}")
         if kind == "integers" and (not all(isinstance(a, int) for a in args) or args[0] > args[1]):
             raise ConfigError(path, f"{where}.{kind}", f"expected two integers lo <= hi, got {args}")
+        if kind == "integers" and not all(-(2**63) <= a <= MAX_SEED for a in args):
+            raise ConfigError(path, f"{where}.{kind}", f"integers must lie in [-2**63, 2**63 - 1] (64-bit), got {args}")
     return Vary(key, kind=kind, args=tuple(args))
 
 
@@ -139,7 +143,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
             raise top.error("controllers", "controller names repeat")
         controllers = tuple(ctl)
     samples = top.integer("samples", 1, min=1, max=1_000_000)
-    seed = top.integer("seed", 1, min=0)
+    seed = top.integer("seed", 1, min=0, max=MAX_SEED)
     fx = top.table("fixed")
     fixed = []
     for k, v in fx.data.items() if fx else ():

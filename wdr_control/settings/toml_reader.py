@@ -21,6 +21,9 @@ MAX_FILE_BYTES = 1 << 20
 #: Longest name (bytes, UTF-8) of a study or controller (it becomes a file or folder name).
 MAX_NAME_BYTES = 255
 
+#: Deepest nesting of tables and arrays accepted (the toolkit's files nest 4 levels at most).
+MAX_DEPTH = 32
+
 
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file, turning I/O, size, encoding and syntax problems into one
@@ -46,9 +49,30 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     except UnicodeDecodeError as exc:
         raise ConfigError(p, None, f"is not UTF-8 text (byte {exc.start}); a TOML file must be UTF-8") from None
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(p, None, f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ConfigError(p, None, f"tables or arrays are nested too deeply (at most {MAX_DEPTH} levels)") from None
+    where = _too_deep(data)
+    if where is not None:
+        raise ConfigError(p, where, f"tables or arrays are nested more than {MAX_DEPTH} levels deep")
+    return data
+
+
+def _too_deep(data: dict[str, Any]) -> str | None:
+    """The first dotted key whose value nests deeper than :data:`MAX_DEPTH` (None: none does);
+    iterative, so no depth can overflow the stack here."""
+    stack: list[tuple[Any, int, str]] = [(data, 0, "")]
+    while stack:
+        node, depth, key = stack.pop()
+        if depth > MAX_DEPTH:
+            return key.split("[")[0] or None
+        if isinstance(node, dict):
+            stack.extend((v, depth + 1, f"{key}.{k}" if key else str(k)) for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((v, depth + 1, f"{key}[{i}]") for i, v in enumerate(node))
+    return None
 
 
 def check_name(value: Any, path: str | Path | None, key: str) -> str:
@@ -128,6 +152,8 @@ class TableReader:
             raise self.error(name, f"must be > 0{u}, got {value:g}")
         if nonnegative and value < 0:
             raise self.error(name, f"must be >= 0{u}, got {value:g}")
+        if min is not None and max is not None and not min <= value <= max:
+            raise self.error(name, f"must lie in [{min:g}, {max:g}]{u}, got {value:g}")
         if min is not None and value < min:
             raise self.error(name, f"must be >= {min:g}{u}, got {value:g}")
         if max is not None and value > max:
