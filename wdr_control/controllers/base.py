@@ -18,6 +18,12 @@ Minimal user controller (plug into a study with ``type = "python"``, ``class = "
         def step(self, meas, setpoint):
             err = wrap_pi(setpoint.at(meas.t_s) - meas.psi_float)
             return self.k * err
+
+Bad sensor samples (not finite, out of physical range) are the controller's to handle: the
+shipped controllers pass every measurement through their :attr:`Controller.sensor_gate`
+(:class:`~wdr_control.controllers.sensor_gate.SensorGate`), which counts the fault by reason
+and substitutes the last valid sample; the simulation reports the counts of whatever gate a
+controller sets (``sensor_faults``) and fails a run in which a sensor was invalid too often.
 """
 
 from __future__ import annotations
@@ -31,6 +37,7 @@ from ..model import ModelParams
 from ..numerics.angles import wrap_pi
 from ..plant.sensors import Measurement
 from ..settings.study import Sensors, Setpoint
+from .sensor_gate import SensorGate
 
 __all__ = ["Controller", "ControlContext", "Measurement", "Setpoint", "wrap_pi"]
 
@@ -62,6 +69,9 @@ class Controller:
     #: how far ahead (s) this controller uses the set-point schedule (0: it does not; a
     #: controller that uses ``Setpoint.known`` sets it to the study's ``[setpoint] preview_s``)
     preview_s: float = 0.0
+    #: the check of the measurements this controller uses (None: it checks none, e.g. open
+    #: loop); its fault counts are reported by the simulation; reset it in :meth:`reset`
+    sensor_gate: SensorGate | None = None
 
     def __init__(self, name: str, settings: dict[str, Any], context: ControlContext):
         self.name = name

@@ -21,6 +21,12 @@ feed-forward of the set-point changes it can see within that time (``Setpoint.kn
 :meth:`~wdr_control.controllers.lqi_design.LQIDesign.preview_gains`), as the NMPC plans with
 them; without preview (the default) nothing changes.
 
+A bad compass, gyro or rudder-feedback sample
+(:class:`~wdr_control.controllers.sensor_gate.SensorGate`) is a counted sensor fault and the
+filter does not learn from it: its innovation is taken as zero (the filter's correction comes
+from the valid channels; none valid: the estimate is the prediction), the integral is held
+while the controlled heading's sample is bad, and the rudder's last valid feedback is used.
+
 The LQI is also the NMPC's safe controller (:meth:`LQI.follow` keeps it ready to take
 over without a bump while another controller's command is applied).
 """
@@ -36,6 +42,7 @@ from ..linear.trim import trim
 from ..settings.toml_reader import TableReader
 from .base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
 from .lqi_design import LQIWeights, design_lqi
+from .sensor_gate import SensorGate
 
 
 class LQI(Controller):
@@ -77,6 +84,10 @@ class LQI(Controller):
         big = np.nonzero(np.abs(gains) > 1e-4 * np.max(np.abs(gains), initial=0.0))[0]
         gains = gains[: big[-1] + 1] if len(big) else np.zeros(0)
         self.feedforward_gains = gains
+        #: the filter's measurements (in the order of ``design.C``) and the rudder feedback
+        self._channels = ("psi_float", "psi_glider", "r_float", "r_glider")
+        self._controlled = "psi_float" if self.target == "float" else "psi_glider"
+        self.sensor_gate = SensorGate.for_context(context, (*self._channels, "rudder"))
         self.reset()
 
     def reset(self) -> None:
@@ -84,6 +95,8 @@ class LQI(Controller):
         self.z = 0.0
         self._x_hat = None
         self._u_free = 0.0
+        self._rudder = 0.0  # rad, the rudder feedback of the last sample (its last valid value)
+        self.sensor_gate.reset()
 
     def _heading(self, meas: Measurement) -> float:
         return meas.psi_float if self.target == "float" else meas.psi_glider
@@ -106,12 +119,12 @@ class LQI(Controller):
     def follow(self, meas: Measurement, applied: float) -> None:
         """After :meth:`step`, when ``applied`` (rad) was sent instead of this controller's
         command: predict with it and set the integral so that the law gives ``applied`` now
-        (bumpless take-over)."""
+        (bumpless take-over).  The rudder feedback is the one :meth:`step` checked."""
         if self._x_hat is None:
             return
         if abs(self.design.Kz) > 1e-12:
             self.z = (self._u_free - applied) / self.design.Kz
-        self._predict(self._x_hat, meas.rudder, applied)
+        self._predict(self._x_hat, self._rudder, applied)
 
     def margins(self):
         """Loop margins at the rudder of the design (:class:`~wdr_control.linear.LoopMargins`)."""
@@ -123,20 +136,27 @@ class LQI(Controller):
 
     def step(self, meas: Measurement, setpoint: Setpoint | None) -> float:
         d = self.design
+        checked = self.sensor_gate.check(meas)
+        meas = checked.meas
         y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider])
         if self.x_pred is None:
             self.x_pred = np.zeros(d.Ad.shape[0])
             self.x_pred[self.iF], self.x_pred[self.iG] = y[0], y[1]
+        bad = [i for i, c in enumerate(self._channels) if c in checked.invalid]
+        if bad:  # a bad channel's innovation is zero: no correction from it
+            y[bad] = (d.C @ self.x_pred)[bad]
         x_hat = self.x_pred + d.M @ (y - d.C @ self.x_pred)
-        psi = self._heading(meas)
+        held = self._controlled in checked.invalid
+        psi = x_hat[self.iF if self.target == "float" else self.iG] if held else self._heading(meas)
         ref = psi + wrap_pi(setpoint.at(meas.t_s) - psi)
         self._u_free = self._unintegrated(x_hat, ref) + self._feedforward(setpoint, meas.t_s, ref)
         u = self._u_free - d.Kz * self.z
         cmd = max(-self.limit, min(self.limit, u))
         err = psi - ref
-        if cmd == u or (err > 0) == (u > 0):  # conditional integration
+        if not held and (cmd == u or (err > 0) == (u > 0)):  # conditional integration (held: no valid heading)
             self.z += self.period_s * err
         self._x_hat = x_hat
+        self._rudder = meas.rudder
         self._predict(x_hat, meas.rudder, cmd)
         return cmd
 

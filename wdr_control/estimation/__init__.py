@@ -9,7 +9,7 @@
 * :class:`OracleEstimator` -- true state and current, for comparison.
 """
 
-from .ekf import EKF_SUBSTEPS, CurrentEKF, EKFSettings, Estimate, OracleEstimator, make_estimator
+from .ekf import EKF_SUBSTEPS, MEAS_CHANNELS, CurrentEKF, EKFSettings, Estimate, OracleEstimator, make_estimator
 from .prediction import MEAS_NAMES, REDUCED_NAMES, RIX, PredictionModel, reduce_state
 
 __all__ = [
@@ -23,5 +23,6 @@ __all__ = [
     "EKFSettings",
     "make_estimator",
     "EKF_SUBSTEPS",
+    "MEAS_CHANNELS",
     "reduce_state",
 ]

@@ -38,11 +38,17 @@ measurement noise in use is the filter's own estimate from its innovations (at l
 assumed, at most ``max_noise_ratio`` times it): a noisier compass, gyro or GPS than assumed,
 or the wave-frequency motion the averaged model does not predict, is then filtered instead of
 steered.
+
+A sample some of whose sensors the controller found invalid (not finite, out of range: the
+controller's :class:`~wdr_control.controllers.sensor_gate.SensorGate`) is passed with those
+channels named (``invalid``, :data:`MEAS_CHANNELS`): the update uses the valid channels only
+(none valid: predict only), and the noise statistics skip that sample.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import casadi as ca
@@ -59,6 +65,8 @@ IM = 14  # share of the current acting on the glider (0..1) in z
 IK = 15  # rudder-effectiveness error k in z: the model sees (1 + k) times the rudder
 IJ = 16  # float yaw-response error j in z: r_F_dot is (1 + j) times the model's
 _IE_SHARE = ENV_IX["current_on_glider"]
+#: the Measurement fields of the update's channels, in the order of ``y``
+MEAS_CHANNELS = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
 
 
 def _with_share(env, share):
@@ -212,9 +220,11 @@ class CurrentEKF:
         )
         return q
 
-    def reset(self, meas, keep_noise: bool = False) -> None:
+    def reset(self, meas, keep_noise: bool = False, invalid: Collection[str] = ()) -> None:
         """Initialise from the first measurement alone (headings, yaw rates, GPS speed);
-        ``keep_noise`` keeps the innovation statistics (a restart within a run)."""
+        ``keep_noise`` keeps the innovation statistics (a restart within a run); ``invalid``:
+        the channels of ``meas`` not to update from (their values are the controller's
+        substitutes)."""
         if not keep_noise:
             self.R_used = self.R.copy()
             self._nu_prev = None
@@ -248,7 +258,7 @@ class CurrentEKF:
         )
         self.P = np.diag(p0**2)
         self._delta_prev = meas.rudder
-        self._update(meas)
+        self._update(meas, invalid)
 
     def scale_disturbance_walks(self, scale: float) -> None:
         """Random walks of the disturbance states (current, yaw biases, m, k, j) at ``scale``
@@ -272,7 +282,10 @@ class CurrentEKF:
             self.P[:, i] = 0.0
             self.P[i, i] = std**2
 
-    def _update(self, meas) -> None:
+    def _update(self, meas, invalid: Collection[str] = ()) -> None:
+        if invalid:
+            self._update_valid(meas, invalid)
+            return
         y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider, meas.float_vn, meas.float_ve])
         yh, H = self._meas(self.z, meas.rudder, self.env)
         yh, H = np.array(yh).ravel(), np.array(H)
@@ -282,6 +295,26 @@ class CurrentEKF:
             self._adapt(nu, np.diag(HPH))
         R = self.R_used
         S = HPH + R
+        K = np.linalg.solve(S, H @ self.P).T
+        self.z = self.z + K @ nu
+        I_KH = np.eye(NZ) - K @ H
+        self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
+        self.P = 0.5 * (self.P + self.P.T)
+        self._bound()
+
+    def _update_valid(self, meas, invalid: Collection[str]) -> None:
+        """The update with the valid channels only (none: no update); the innovation
+        statistics skip this sample (the next one starts a new difference)."""
+        keep = [i for i, c in enumerate(MEAS_CHANNELS) if c not in invalid]
+        self._nu_prev = None
+        if not keep:
+            return
+        y = np.array([getattr(meas, MEAS_CHANNELS[i]) for i in keep], float)
+        yh, H = self._meas(self.z, meas.rudder, self.env)
+        yh, H = np.array(yh).ravel()[keep], np.array(H)[keep]
+        nu = y - yh
+        R = self.R_used[np.ix_(keep, keep)]
+        S = H @ self.P @ H.T + R
         K = np.linalg.solve(S, H @ self.P).T
         self.z = self.z + K @ nu
         I_KH = np.eye(NZ) - K @ H
@@ -317,18 +350,18 @@ class CurrentEKF:
         self.z[IK] = min(s.max_rudder_gain_error, max(-s.max_rudder_gain_error, self.z[IK]))
         self.z[IJ] = min(s.max_float_yaw_error, max(-s.max_float_yaw_error, self.z[IJ]))
 
-    def step(self, meas, cmd_prev: float) -> Estimate:
-        """Predict from the previous sample with the command sent then, update with ``meas``.
-        A non-finite prediction or update restarts the filter from ``meas`` (keeping the
-        disturbance estimates)."""
+    def step(self, meas, cmd_prev: float, invalid: Collection[str] = ()) -> Estimate:
+        """Predict from the previous sample with the command sent then, update with ``meas``
+        (but for its ``invalid`` channels, :data:`MEAS_CHANNELS`).  A non-finite prediction or
+        update restarts the filter from ``meas`` (keeping the disturbance estimates)."""
         z_old, P_old = self.z.copy(), self.P.copy()
         zn, F = self._predict(self.z, self._delta_prev, cmd_prev, self.env)
         F = np.array(F)
         self.z, self.P = np.array(zn).ravel(), F @ self.P @ F.T + self._Qd
         if np.isfinite(self.z).all() and np.isfinite(self.P).all():
-            self._update(meas)
+            self._update(meas, invalid)
         if not (np.isfinite(self.z).all() and np.isfinite(self.P).all()):
-            self.reset(meas, keep_noise=True)
+            self.reset(meas, keep_noise=True, invalid=invalid)
             self.z[10:] = z_old[10:] if np.isfinite(z_old[10:]).all() else 0.0
             self.P[10:, 10:] = P_old[10:, 10:] if np.isfinite(P_old).all() else self.P[10:, 10:]
         self._delta_prev = meas.rudder
@@ -345,7 +378,7 @@ class OracleEstimator:
     def __init__(self, *args, **kwargs):
         self._est = None
 
-    def reset(self, meas) -> None:
+    def reset(self, meas, invalid: Collection[str] = ()) -> None:
         self._est = self._from(meas)
 
     @staticmethod
@@ -361,7 +394,7 @@ class OracleEstimator:
     def scale_disturbance_walks(self, scale: float) -> None:
         """Nothing to scale: the oracle has no random walks."""
 
-    def step(self, meas, cmd_prev: float) -> Estimate:
+    def step(self, meas, cmd_prev: float, invalid: Collection[str] = ()) -> Estimate:
         self._est = self._from(meas)
         return self._est
 

@@ -74,6 +74,7 @@ from ...numerics.rk4 import rk4_stable_substeps
 from ...settings.toml_reader import TableReader
 from ..base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
 from ..lqi import LQI
+from ..sensor_gate import SensorGate
 from .condensed import CondensedRTI
 from .problem import CostWeights, RudderLimits
 from .progress_check import ProgressCheck, Snapshot
@@ -254,6 +255,9 @@ class NMPC(Controller):
         self._ie_share = ENV_IX["current_on_glider"]
         #: the safe controller (LQI at this period on the same design model)
         self.backup = LQI(f"{name}-safe", {"period_s": self.period_s, "target": self.target}, context)
+        #: every sensor checked: an invalid channel is held at its last valid sample and the
+        #: EKF does not update from it (counted as a sensor fault)
+        self.sensor_gate = SensorGate.for_context(context)
         #: seconds spent setting up (includes C compilation on a cold cache)
         self.setup_s = time.perf_counter() - t0
         #: seconds of fresh C compilation (0 when every artefact came from the cache)
@@ -386,6 +390,7 @@ class NMPC(Controller):
             self._use_prediction(self._substeps_setup)
         self.progress.reset()
         self.backup.reset()
+        self.sensor_gate.reset()
 
     def _setpoints(self, est, meas: Measurement, setpoint: Setpoint | None) -> np.ndarray:
         psi_now = est.xr[self._ipsi]
@@ -550,12 +555,14 @@ class NMPC(Controller):
 
     def step(self, meas: Measurement, setpoint: Setpoint | None) -> float:
         """Estimate, solve (checked; cold restart; safe controller), return the rudder (rad)."""
+        checked = self.sensor_gate.check(meas)  # invalid channels: their last valid samples
+        raw, meas = meas, checked.meas
         if self._first:
-            self.estimator.reset(meas)
+            self.estimator.reset(meas, invalid=checked.invalid)
             est = self.estimator.estimate()
         else:
-            est = self.estimator.step(meas, self._cmd_prev)
-        safe_cmd = self.backup.step(meas, setpoint)
+            est = self.estimator.step(meas, self._cmd_prev, checked.invalid)
+        safe_cmd = self.backup.step(raw, setpoint)  # the LQI checks the samples itself
         target = float(setpoint.at(meas.t_s)) if setpoint is not None else math.nan
         if target != self._target:  # a new set point: its turn is judged afresh
             ambiguous = abs(wrap_pi(target - est.xr[self._ipsi])) > math.pi - self.wrap_hysteresis
