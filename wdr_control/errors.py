@@ -45,6 +45,10 @@ class SimulationError(WdrControlError):
     """The simulated plant left the model's range of validity (e.g. the state diverged)."""
 
 
+class ControllerError(SimulationError):
+    """A controller raised an exception during a run (named with the controller and the time)."""
+
+
 class OutputError(WdrControlError):
     """An output folder cannot be used safely (a file, a link elsewhere, unwritable, or a
     folder with data the toolkit did not write)."""

@@ -17,11 +17,18 @@ knows of the schedule.
 Pass/fail against a study's or sweep's ``[criteria]`` (:class:`~wdr_control.settings.Criteria`,
 the same for every controller) is :func:`judge`; :func:`lost_control` is the flag of a run
 whose heading is far off for long (docs/sweep.md).
+
+Sensor faults (``sensor_faults``: invalid samples by reason, ``sensor_fault_fraction``: the
+largest share of the samples in which one sensor was invalid) fail the run
+(:func:`run_failed`) and the ``max_failure_fraction`` criterion when that share exceeds the
+criterion's ``max_failure_fraction``.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .controllers.sensor_gate import failed_channels
 
 SETTLE_BAND_DEG = 2.0
 TAIL_S = 100.0
@@ -174,7 +181,7 @@ def judge(entry: dict, criteria, lost: bool = False) -> dict:
 
     s = entry.get("solver") or {}
     solves, fails = s.get("solves") or 0, s.get("failures") or 0
-    frac = fails / solves if solves else 0.0
+    frac = max(fails / solves if solves else 0.0, entry.get("sensor_fault_fraction") or 0.0)
     out = {
         "settling_time_s": every("settling_time_s", criteria.settling_time_s),
         "overshoot_deg": every("overshoot_deg", criteria.overshoot_deg),
@@ -230,6 +237,8 @@ def result_metrics(res) -> dict:
     out["solver"] = res.solver
     out["wall_s"] = res.wall_s
     out["faults"] = res.faults
+    out["sensor_faults"] = dict(getattr(res, "sensor_faults", {}) or {})
+    out["sensor_fault_fraction"] = sensor_fault_fraction(res)
     out["slack_fraction"] = slack_fraction(c["tension_n"]) if "tension_n" in c else None
     out["warnings"] = run_warnings(res)
     out["failed"] = run_failed(res)
@@ -240,6 +249,18 @@ def result_metrics(res) -> dict:
 
 #: A run in which more than this fraction of the solves failed is reported as failed.
 FAILED_SOLVE_FRACTION = 0.5
+
+
+def sensor_fault_fraction(res) -> float:
+    """The largest share of a run's samples in which one sensor channel was invalid (0: none)."""
+    channels = getattr(res, "sensor_channel_faults", {}) or {}
+    return max(channels.values(), default=0) / res.samples if res.samples else 0.0
+
+
+def failed_sensors(res) -> list[str]:
+    """The sensor channels invalid in more than the run's ``max_failure_fraction`` of its samples."""
+    channels = getattr(res, "sensor_channel_faults", {}) or {}
+    return failed_channels(channels, res.samples, getattr(res, "max_failure_fraction", 0.01))
 
 
 def slack_fraction(tension_n) -> float:
@@ -262,6 +283,16 @@ def run_warnings(res) -> list[str]:
     out.extend(getattr(res, "plant_warnings", []))
     if res.faults:
         out.append(f"{res.faults} of {res.samples} commands not finite (previous command held)")
+    faults = getattr(res, "sensor_faults", {}) or {}
+    if faults:
+        reasons = ", ".join(f"{n} x {why}" for why, n in sorted(faults.items(), key=lambda kv: -kv[1]))
+        out.append(f"sensor faults: {reasons} (last valid sample used)")
+    channels = getattr(res, "sensor_channel_faults", {}) or {}
+    for c in failed_sensors(res):
+        out.append(
+            f"sensor {c} invalid in {channels[c]} of {res.samples} samples, more than "
+            f"max_failure_fraction = {res.max_failure_fraction:g}"
+        )
     s = res.solver or {}
     if s.get("failures"):
         n = max(1, s.get("solves", 0))
@@ -270,10 +301,13 @@ def run_warnings(res) -> list[str]:
 
 
 def run_failed(res) -> bool:
-    """A run that must not look like a success: any non-finite command, or more than
-    :data:`FAILED_SOLVE_FRACTION` of the solves failed."""
+    """A run that must not look like a success: any non-finite command, more than
+    :data:`FAILED_SOLVE_FRACTION` of the solves failed, or a sensor invalid in more than the
+    study's ``max_failure_fraction`` of the samples (:func:`failed_sensors`)."""
     s = res.solver or {}
-    return bool(res.faults or s.get("failures", 0) > FAILED_SOLVE_FRACTION * max(1, s.get("solves", 0)))
+    return bool(
+        res.faults or s.get("failures", 0) > FAILED_SOLVE_FRACTION * max(1, s.get("solves", 0)) or failed_sensors(res)
+    )
 
 
 def float_lag_s(

@@ -22,7 +22,9 @@ import numpy as np
 from . import interrupts
 from .controllers.base import ControlContext, Controller
 from .controllers.registry import CONTROLLER_TYPES, load_class
-from .errors import ConfigError, SimulationError
+from .controllers.sensor_gate import describe as describe_sensor
+from .controllers.sensor_gate import failed_channels
+from .errors import ConfigError, ControllerError, SimulationError
 from .model import IX, OUT_IX, ModelParams, make_env
 from .model.sea import plant_size
 from .model.wdr import is_irregular, make_sea, sea_input
@@ -66,7 +68,8 @@ class SimResult:
     wall_s: float
     messages: list[str] = field(default_factory=list)
     change_times: tuple[float, ...] = ()
-    #: samples whose command was not a finite number (the actuator held the previous one)
+    #: samples whose command was not a rudder angle (not a finite number, a bool, or beyond
+    #: :func:`command_bound`; the actuator held the previous command)
     faults: int = 0
     #: controller samples in the run
     samples: int = 0
@@ -76,6 +79,14 @@ class SimResult:
     window_preview_s: float = 0.0
     #: warnings about the plant's validity for this study (:func:`plant_warnings`)
     plant_warnings: list[str] = field(default_factory=list)
+    #: sensor faults by reason (``{"psi_float not finite": samples}``), from the controller's
+    #: :attr:`~wdr_control.controllers.Controller.sensor_gate` (empty: none, or no gate)
+    sensor_faults: dict[str, int] = field(default_factory=dict)
+    #: samples in which each sensor channel (``psi_float``, ...) was invalid
+    sensor_channel_faults: dict[str, int] = field(default_factory=dict)
+    #: the study's ``[criteria] max_failure_fraction``: a sensor invalid in a larger share of the
+    #: samples fails the run (:func:`~wdr_control.controllers.sensor_gate.failed_channels`)
+    max_failure_fraction: float = 0.01
 
 
 def initial_state(study: Study) -> np.ndarray:
@@ -240,6 +251,9 @@ def simulate(
     ------
     SimulationError
         When the state diverges.
+    ControllerError
+        When the controller raises (one line naming it, the time and the exception;
+        ``KeyboardInterrupt`` propagates as it is).
     """
     ctl = spec if isinstance(spec, Controller) else make_controller(spec, study)
     dt = study.dt_s
@@ -257,20 +271,20 @@ def simulate(
     y = np.asarray(plant.outputs(xa[:12], xa[12], xa[13], env_true)).ravel()
     cmds = np.empty(n_blocks)
     logs: dict[str, np.ndarray] = {}
-    ctl.reset()
-    faults, last_cmd = 0, 0.0
+    _guarded(study, ctl, 0.0, ctl.reset)
+    faults, last_cmd, bound = 0, 0.0, command_bound(study.plant_model.rudder_max)
     wall0 = time.perf_counter()
     next_report = 0.05
     for k in range(n_blocks):
         t = k * n * dt
         meas = measure(t, xa, y, env_true, sens, rng)
-        cmd = _finite_command(ctl.step(meas, study.setpoint))
+        cmd = _finite_command(_guarded(study, ctl, t, ctl.step, meas, study.setpoint), bound)
         if cmd is None:  # a fault: the actuator holds the last valid command
             faults += 1
             cmd = last_cmd
         last_cmd = cmd
         cmds[k] = cmd
-        for key, val in ctl.log().items():
+        for key, val in _guarded(study, ctl, t, ctl.log).items():
             arr = logs.get(key)
             if arr is None:
                 arr = logs[key] = np.full(n_blocks, np.nan)
@@ -295,19 +309,28 @@ def simulate(
         progress(1.0)
     cols = _record(study, plant, traj, env_true, cmds, n, logs)
     sched = study.setpoint.change_times() if study.setpoint else []
+    gate = getattr(ctl, "sensor_gate", None)
+    sensor = dict(gate.faults) if gate is not None else {}
+    channels = dict(gate.channel_faults) if gate is not None else {}
+    limit = float(study.criteria.max_failure_fraction)
     return SimResult(
         controller=ctl.name,
         target=ctl.target,
         columns=cols,
-        solver=ctl.stats(),
+        solver=_guarded(study, ctl, study.duration_s, ctl.stats),
         wall_s=wall,
-        messages=list(ctl.messages()) + _fault_messages(ctl.name, faults, n_blocks),
+        messages=list(_guarded(study, ctl, study.duration_s, ctl.messages))
+        + _fault_messages(ctl.name, faults, n_blocks, bound)
+        + _sensor_messages(ctl.name, sensor, channels, n_blocks, limit),
         change_times=tuple(sched),
         faults=faults,
         samples=n_blocks,
         preview_s=float(getattr(ctl, "preview_s", 0.0) or 0.0),
         window_preview_s=study.setpoint.preview_s if study.setpoint else 0.0,
         plant_warnings=plant_warnings(study),
+        sensor_faults=sensor,
+        sensor_channel_faults=channels,
+        max_failure_fraction=limit,
     )
 
 
@@ -324,22 +347,70 @@ def _import_plugin(spec: str, study_dir: Path) -> type:
                 sys.path.remove(p)
 
 
-def _finite_command(value) -> float | None:
-    """The controller's command as a float, or None when it is not a finite number."""
+def _guarded(study: Study, ctl: Controller, t: float, method: Callable, *args):
+    """Call a method of the controller; an exception it raises becomes one
+    :class:`~wdr_control.errors.ControllerError` naming the controller, the time and the
+    exception.  ``KeyboardInterrupt`` (and a Ctrl-C that compiled code turned into an error)
+    propagates as an interrupt; the toolkit's own errors that the command line reports in one
+    line (a bad setting, a diverged plant) propagate as they are."""
+    try:
+        return method(*args)
+    except (ConfigError, SimulationError):
+        raise
+    except Exception as exc:
+        interrupts.check()  # raises KeyboardInterrupt if this error came from a Ctrl-C
+        what = " ".join(str(exc).split())
+        if len(what) > 300:
+            what = what[:297] + "..."
+        raise ControllerError(
+            f"{study.path}: controller {ctl.name!r} raised {type(exc).__name__} in {method.__name__}() "
+            f"at t = {t:.1f} s: {what or '(no message)'}"
+        ) from exc
+
+
+def command_bound(rudder_max: float) -> float:
+    """The largest ``|command|`` (rad) that is a rudder angle at all: ten times the rudder's
+    limit, at least a full turn (2 pi).  The actuator clips a command beyond the limit; one
+    beyond this bound (``1e300``, degrees sent as radians) is a fault, not a clipped value."""
+    return max(10.0 * float(rudder_max), 2.0 * math.pi)
+
+
+def _finite_command(value, bound: float = math.inf) -> float | None:
+    """The controller's command as a float, or None when it is not a rudder angle: not a
+    number, a bool (``True`` is not 1 rad), not finite, or ``|value| > bound`` (rad)."""
+    if isinstance(value, (bool, np.bool_)):
+        return None
     try:
         cmd = float(value)
     except (TypeError, ValueError):
         return None
-    return cmd if math.isfinite(cmd) else None
+    return cmd if math.isfinite(cmd) and abs(cmd) <= bound else None
 
 
-def _fault_messages(name: str, faults: int, samples: int) -> list[str]:
+def _fault_messages(name: str, faults: int, samples: int, bound: float = math.inf) -> list[str]:
     if not faults:
         return []
     return [
-        f"{name}: {faults} of {samples} commands were not finite numbers; the actuator held the previous "
-        "command each time (a controller fault)"
+        f"{name}: {faults} of {samples} commands were not finite numbers within +-{bound:.3g} rad (not a "
+        "number, a bool, non-finite or beyond any rudder angle); the actuator held the previous command "
+        "each time (a controller fault)"
     ]
+
+
+def _sensor_messages(name: str, faults: dict[str, int], channels: dict[str, int], samples: int, limit: float):
+    if not faults:
+        return []
+    reasons = "; ".join(f"{n} x {why}" for why, n in sorted(faults.items(), key=lambda kv: -kv[1]))
+    out = [
+        f"{name}: {sum(channels.values())} sensor faults in {samples} samples ({reasons}); the controller "
+        "used each sensor's last valid sample and did not update its filter or integrator from the bad ones"
+    ]
+    for c in failed_channels(channels, samples, limit):
+        out.append(
+            f"{name}: the {describe_sensor(c)} was invalid in {channels[c]} of {samples} samples "
+            f"({100 * channels[c] / samples:.1f} %), more than max_failure_fraction = {limit:g}: the run failed"
+        )
+    return out
 
 
 def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
