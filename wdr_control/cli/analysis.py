@@ -11,7 +11,7 @@ from dataclasses import replace
 from ..analysis import analyse_study
 from ..errors import TrimError
 from ..output import analysis_plots as plots
-from ..output.folders import check_out_dir, staged_dir
+from ..output.folders import results_folder, staged_dir
 from ..output.writers import clean_nan
 from ..runner import default_out
 from ..settings import find_study, load_study, refuse_plugins, shipped_file
@@ -73,7 +73,14 @@ def _run(args: argparse.Namespace, which: str, pid_name: str | None = None) -> i
     study = load_study(find_study(args.study))
     if args.no_plugins:
         refuse_plugins(study)
-    out = None if args.no_plots else check_out_dir(args.out or default_out("analysis"))
+    if args.no_plots:
+        return _analyse(args, which, study, None, pid_name)
+    # bode and rlocus share results/analysis/: each keeps the other's figures
+    with results_folder(args.out or default_out("analysis"), which, args.force) as out:
+        return _analyse(args, which, study, out, pid_name)
+
+
+def _analyse(args: argparse.Namespace, which: str, study, out, pid_name: str | None) -> int:
     try:
         A = analyse_study(study, pid=pid_name)
     except TrimError as exc:

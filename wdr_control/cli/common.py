@@ -31,8 +31,18 @@ def add_command(
     p.add_argument("--out", metavar="DIR", help=out_help)
     p.add_argument("--json", action="store_true", help=json_help)
     p.add_argument("--no-plots", action="store_true", help=plots_help)
+    add_force(p)
     p.set_defaults(func=func)
     return p
+
+
+def add_force(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a results folder that holds another command's results (e.g. a sweep's); "
+        "its files are kept, only same-named files are replaced",
+    )
 
 
 def logger(as_json: bool) -> Callable[..., None]:

@@ -6,8 +6,9 @@ import argparse
 import json
 import sys
 
+from ..output.folders import results_folder
 from ..output.tables import format_table
-from ..runner import run_study
+from ..runner import default_out, run_study
 from ..settings import find_study, load_study
 from .common import add_command, logger, progress
 
@@ -37,9 +38,10 @@ def add_parser(sub) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     study = load_study(find_study(args.study))
     log = logger(args.json)
-    metrics, out, _ = run_study(
-        study, args.out, not args.no_plots, log=log, progress=progress, allow_plugins=not args.no_plugins
-    )
+    with results_folder(args.out or default_out(study.name), "run", args.force) as out:  # locked while it runs
+        metrics, out, _ = run_study(
+            study, out, not args.no_plots, log=log, progress=progress, allow_plugins=not args.no_plugins
+        )
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
