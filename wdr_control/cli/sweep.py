@@ -8,8 +8,8 @@ import json
 from ..output.tables import format_rows
 from ..settings.sweep_file import find_sweep, load_sweep, refuse_plugins
 from ..sweep import run_sweep
-from ..sweep.engines import ENGINES, default_workers
-from .common import logger
+from ..sweep.engines import ENGINES, default_workers, max_workers
+from .common import add_force, logger
 
 
 def add_parser(sub) -> None:
@@ -23,15 +23,16 @@ def add_parser(sub) -> None:
         "scenario finishes), DIR/cases/<scenario>.toml (complete studies: `wdr-control run` reproduces a row), "
         "DIR/summary.json and PNG plots; print pass rate, lost control and IAE (deg s) p50/p90 per controller, and "
         "the scenarios no controller can settle or keep in control (constant-rudder reach on the true plant). "
-        "Ctrl-C exits 130 and keeps the finished rows; --resume runs the rest.",
+        "Ctrl-C exits 130 (SIGTERM: 143) and keeps the finished rows; --resume runs the rest.",
     )
     p.add_argument("sweep", metavar="SWEEP", help="sweep TOML file, or the name of one in ./studies/sweeps/ or shipped")
     p.add_argument("--out", metavar="DIR", help="results folder (default: results/<sweep name>/)")
     p.add_argument(
         "--workers",
         metavar="N",
-        type=_int_at_least(1),
-        help=f"worker processes (default: the number of cores, here {default_workers()}); 1 runs in this process",
+        type=_int_at_least(1),  # the upper bound is checked by run_sweep (one line naming --workers)
+        help=f"worker processes (default: the number of cores, here {default_workers()}; at most 4 per core "
+        f"and 256, here {max_workers()}); 1 runs in this process",
     )
     p.add_argument(
         "--engine", choices=ENGINES, default="local", help="local process pool (default) or Dask distributed"
@@ -39,8 +40,14 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="Dask scheduler to submit to (tcp://host:8786); without it --engine dask starts a LocalCluster "
-        "of N worker processes",
+        help="Dask scheduler to submit to (tls://host:8786); results are unpickled from it, so give only a "
+        "cluster you control; without it --engine dask starts a LocalCluster of N worker processes that only "
+        "this process can reach (TLS with a temporary certificate)",
+    )
+    p.add_argument(
+        "--dashboard",
+        action="store_true",
+        help="serve the local Dask cluster's dashboard on http://127.0.0.1:8787 (default: none)",
     )
     p.add_argument(
         "--resume", action="store_true", help="keep the rows in DIR/runs.csv and run only the missing scenarios"
@@ -62,6 +69,7 @@ def add_parser(sub) -> None:
         help='refuse a base study with type = "python" controllers (a study file can otherwise run the Python '
         "code it names), before any scenario is written or run",
     )
+    add_force(p)
     p.set_defaults(func=cmd_sweep)
 
 
@@ -72,7 +80,7 @@ def _int_at_least(low: int):
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text[:40]!r}") from None
         if value < low:
             raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
         return value
@@ -99,6 +107,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
         log=log,
         progress=not args.no_progress,
+        force=args.force,
+        dashboard=args.dashboard,
     )
     if args.json:
         print(json.dumps(res.summary, indent=2))

@@ -2,20 +2,25 @@
 
 Every engine calls :func:`~wdr_control.sweep.worker.run_case` on a case file and yields
 ``(index, rows)`` as scenarios finish (in completion order; the caller writes each at once).
+Jobs are taken from an iterable as they are submitted (a few per worker ahead), so a case
+file is written just before its scenario is submitted.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from ..errors import ConfigError
+from .orphans import watch_parent
 from .worker import init_worker, run_case
 
 ENGINES = ("local", "dask")
+#: seconds to reach a Dask scheduler given with --scheduler before giving up
+CONNECT_TIMEOUT_S = 5.0
 
 
 def default_workers() -> int:
@@ -26,24 +31,44 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def run_inline(jobs: list[tuple[int, Path]]) -> Iterator[tuple[int, list[dict]]]:
+def max_workers() -> int:
+    """The most worker processes a sweep may start here: 4 per core, at most 256 (each is a
+    Python process of ~160 MB)."""
+    return min(256, 4 * default_workers())
+
+
+def _init_local_worker() -> None:
+    """Pool initialiser: leave Ctrl-C to the parent, exit when the parent dies."""
+    init_worker()
+    watch_parent()
+
+
+def run_inline(jobs: Iterable[tuple[int, Path]]) -> Iterator[tuple[int, list[dict]]]:
     for index, path in jobs:
         yield index, run_case(path)
 
 
-def run_local(jobs: list[tuple[int, Path]], workers: int) -> Iterator[tuple[int, list[dict]]]:
+def run_local(jobs: Iterable[tuple[int, Path]], workers: int) -> Iterator[tuple[int, list[dict]]]:
     """A pool of ``workers`` fresh Python processes ("spawn": CasADi objects are not
-    inherited; each worker loads the compiled functions from the disk cache once)."""
+    inherited; each worker loads the compiled functions from the disk cache once).  A worker
+    that dies (killed, out of memory) raises ``BrokenProcessPool`` here."""
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker)
     # keep at most 2 per worker queued, so an interrupt leaves little to cancel
     pending = {}
-    queue = list(jobs)
+    queue = iter(jobs)
+    more = True
     try:
-        while queue or pending:
-            while queue and len(pending) < 2 * workers:
-                index, path = queue.pop(0)
+        while more or pending:
+            while more and len(pending) < 2 * workers:
+                try:
+                    index, path = next(queue)
+                except StopIteration:
+                    more = False
+                    break
                 pending[pool.submit(run_case, str(path))] = index
+            if not pending:
+                break
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
                 index = pending.pop(fut)
@@ -51,7 +76,7 @@ def run_local(jobs: list[tuple[int, Path]], workers: int) -> Iterator[tuple[int,
     finally:
         for fut in pending:
             fut.cancel()
-        procs = list(getattr(pool, "_processes", {}).values())
+        procs = _processes(pool)
         pool.shutdown(wait=False, cancel_futures=True)
         for p in procs:  # the workers this pool started; a scenario under way is dropped
             if p.is_alive():
@@ -60,39 +85,116 @@ def run_local(jobs: list[tuple[int, Path]], workers: int) -> Iterator[tuple[int,
             p.join(timeout=5)
 
 
-def run_dask(
-    jobs: list[tuple[int, Path]], workers: int, scheduler: str | None = None
-) -> Iterator[tuple[int, list[dict]]]:
-    """Dask distributed: submit to the cluster at ``scheduler`` (``tcp://host:8786``) or start
-    a ``LocalCluster`` of ``workers`` single-threaded processes.  Each task carries its case
-    file's text, so a worker needs only the model and controller files the case names."""
+def _processes(pool: ProcessPoolExecutor) -> list:
+    return list((getattr(pool, "_processes", None) or {}).values())
+
+
+def _dask_case(path: str, text: str) -> list[dict]:
+    """A task of the local Dask cluster: its worker exits when the sweep dies."""
+    watch_parent()
+    return run_case(path, text)
+
+
+def connect(scheduler: str):
+    """A Dask client of the scheduler at ``scheduler`` (one line naming ``--scheduler`` if the
+    address is malformed or nothing answers within :data:`CONNECT_TIMEOUT_S`)."""
+    from distributed import Client
+
     try:
-        from distributed import Client, LocalCluster, as_completed
+        return Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(
+            None, "--scheduler", f"{scheduler!r}: not a scheduler address (expected e.g. tls://host:8786): {exc}"
+        ) from None
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(
+            None, "--scheduler", f"{scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S:g} s ({exc})"
+        ) from None
+
+
+def local_cluster(workers: int, dashboard: bool = False):
+    """A ``LocalCluster`` of ``workers`` single-threaded processes that only this process can
+    use: TLS with a temporary certificate (``Security.temporary()``; a plain-TCP client, or a
+    TLS client without the certificate, is refused), no dashboard unless ``dashboard``."""
+    import dask
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    try:
+        security = Security.temporary()
+    except ImportError:
+        raise ConfigError(
+            None, None, "--engine dask needs the 'cryptography' package: python -m pip install 'wdr-control[dask]'"
+        ) from None
+    quiet = {} if dashboard else {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+    with dask.config.set(quiet):  # without a dashboard, an HTTP server with no routes on a random local port
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            protocol="tls://",
+            host="127.0.0.1",
+            security=security,
+            dashboard_address="127.0.0.1:8787" if dashboard else "127.0.0.1:0",
+            scheduler_kwargs={} if dashboard else {"dashboard": False},
+            worker_dashboard_address=None,
+            silence_logs=40,
+        )
+
+
+def run_dask(
+    jobs: Iterable[tuple[int, Path]], workers: int, scheduler: str | None = None, dashboard: bool = False
+) -> Iterator[tuple[int, list[dict]]]:
+    """Dask distributed: submit to the cluster at ``scheduler`` or start a TLS-secured
+    ``LocalCluster`` of ``workers`` single-threaded processes (:func:`local_cluster`).  Each
+    task carries its case file's text, so a worker needs only the model and controller files
+    the case names.  The results are unpickled from the scheduler: give ``scheduler`` only a
+    cluster you control."""
+    try:
+        from distributed import Client, as_completed
     except ImportError:
         raise ConfigError(
             None, None, "--engine dask needs Dask distributed: python -m pip install 'wdr-control[dask]'"
         ) from None
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        client = connect(scheduler)
+        task = run_case
     else:
-        cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-        )
-        client = Client(cluster)
-    futures = []
+        cluster = local_cluster(workers, dashboard)
+        client = Client(cluster, security=cluster.security)
+        task = _dask_case
+    if dashboard and client.dashboard_link:
+        print(f"Dask dashboard: {client.dashboard_link}")
+    futures = {}
+    queue = iter(jobs)
     try:
-        futures = [
-            client.submit(
-                run_case, str(path), Path(path).read_text(), key=f"wdr-case-{index}-{os.getpid()}", pure=False
+        ahead = 2 * max(workers, sum(client.nthreads().values()) if scheduler else workers)
+        done_iter = as_completed()
+
+        def submit() -> bool:
+            try:
+                index, path = next(queue)
+            except StopIteration:
+                return False
+            fut = client.submit(
+                task, str(path), Path(path).read_text(), key=f"wdr-case-{index}-{os.getpid()}", pure=False
             )
-            for index, path in jobs
-        ]
-        index_of = {f.key: i for f, (i, _) in zip(futures, jobs)}
-        for fut in as_completed(futures):
-            yield index_of[fut.key], fut.result()
+            futures[fut.key] = (index, fut)
+            done_iter.add(fut)
+            return True
+
+        more = True
+        while more and len(futures) < ahead:
+            more = submit()
+        for fut in done_iter:
+            index, _ = futures.pop(fut.key)
+            rows = fut.result()
+            if more:
+                more = submit()
+            yield index, rows
     finally:
-        for f in futures:
+        for _, f in futures.values():
             f.cancel()
         client.close()
         if cluster is not None:

@@ -1,34 +1,48 @@
-"""Run a sweep: write every scenario as a complete study (``cases/<index>.toml``), run them on
-an engine, append each finished scenario's rows to ``runs.csv`` at once, then write
-``summary.json`` and the plots (see ``docs/sweep.md``)."""
+"""Run a sweep: write each scenario as a complete study (``cases/<index>.toml``) just before it
+is submitted, run them on an engine, append each finished scenario's rows to ``runs.csv`` at
+once, then write ``summary.json`` and the plots (see ``docs/sweep.md``)."""
 
 from __future__ import annotations
 
 import csv
 import io
+import json
 import os
+import shlex
+import shutil
 import sys
+import tempfile
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, OutputError
-from ..output.folders import check_out_dir, claim_dir, record_files
+from ..errors import ConfigError, OutputError, WdrControlError
+from ..output.folders import claim_dir, ensure_subdir, record_files, results_folder, write_text
 from ..output.toml_writer import dumps
-from ..output.writers import clean_nan, write_json
+from ..output.writers import _default as _json_default
+from ..output.writers import clean_nan
 from ..settings import load_study
 from ..settings.sweep_file import SweepSpec
-from .engines import ENGINES, default_workers, run_dask, run_inline, run_local
+from .engines import ENGINES, default_workers, max_workers, run_dask, run_inline, run_local
 from .scenarios import base_document, case_document, scenario_values
 from .worker import CRITERIA_COLUMNS, MACHINE_COLUMNS, METRIC_COLUMNS, REACH_COLUMNS
 
 #: test hook: stop (as if by Ctrl-C) after this many scenarios were written
 STOP_AFTER_ENV = "WDR_CONTROL_SWEEP_STOP_AFTER"
+#: columns read back as text, whatever they hold (a controller may be named ``nan`` or ``007``)
+TEXT_COLUMNS = ("controller", "target", "error", "study", "builds")
+#: ``os.write`` (a test replaces it to simulate a full disk)
+_write = os.write
+
+
+class WorkerLostError(WdrControlError):
+    """A worker process died under a sweep (killed, out of memory); the finished rows are kept."""
 
 
 def columns(spec: SweepSpec) -> list[str]:
@@ -64,22 +78,88 @@ def parse_cell(s: str) -> Any:
         return s
 
 
-def read_runs(path: Path, cols: list[str] | None = None) -> list[dict[str, Any]]:
-    """Rows of a ``runs.csv`` (typed); a torn last line (no newline: a crash while writing) is
-    ignored."""
+def _text(s: str) -> Any:
+    return None if s == "" else s
+
+
+def _parsers(spec: SweepSpec | None) -> dict[str, Callable[[str], Any]]:
+    """How each column is read back: text columns as text, a varied key as the type it was
+    drawn with (a ``choice`` or grid item by its written form), the rest by :func:`parse_cell`."""
+    parsers: dict[str, Callable[[str], Any]] = dict.fromkeys(TEXT_COLUMNS, _text)
+    for v in spec.vary if spec is not None else ():
+        items = v.grid if v.grid is not None else (tuple(v.args) if v.kind == "choice" else None)
+        if items is not None:
+            by_cell = {}
+            for item in items:
+                by_cell.setdefault(_cell(item), item)
+            parsers[v.key] = lambda s, m=by_cell: m[s] if s in m else parse_cell(s)
+    return parsers
+
+
+def read_runs(
+    path: Path,
+    cols: list[str] | None = None,
+    spec: SweepSpec | None = None,
+    bad: list[tuple[int, str]] | None = None,
+) -> list[dict[str, Any]]:
+    """Rows of a ``runs.csv``, each column read by its type (:func:`_parsers`).  A torn last
+    line (no newline: a crash while writing) is ignored; a row with too few or too many
+    cells, or (with ``spec``) a scenario or controller that is not the sweep's, is left out
+    and reported in ``bad`` as ``(line, why)``."""
     if not path.is_file():
         return []
-    text = path.read_text()
+    text = path.read_text(errors="replace")
     if text and not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
-    reader = csv.DictReader(io.StringIO(text))
-    if cols is not None and reader.fieldnames is not None and list(reader.fieldnames) != cols:
+    reader = csv.reader(io.StringIO(text))
+    try:
+        header = next(reader)
+    except StopIteration:
+        return []
+    except csv.Error as exc:
+        raise OutputError(f"{path}: line 1: not a CSV header ({exc}); run without --resume to start again") from None
+    if cols is not None and header != cols:
         raise OutputError(
             f"{path}: its columns are not this sweep's (written by another sweep file or another "
             "version of wdr-control); "
             "run without --resume to start again, or choose another --out"
         )
-    return [{k: parse_cell(v) for k, v in r.items()} for r in reader]
+    parsers = _parsers(spec)
+    names = set(spec_controllers(spec)) if spec is not None else None
+    rows = []
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            if bad is not None:
+                bad.append((reader.line_num, f"not CSV ({exc})"))
+            continue
+        line = reader.line_num
+        why = None
+        if len(cells) != len(header):
+            why = f"{len(cells)} cells, the header has {len(header)}"
+        else:
+            r = {k: parsers.get(k, parse_cell)(v) for k, v in zip(header, cells)}
+            if not isinstance(r.get("scenario"), int) or isinstance(r.get("scenario"), bool):
+                why = f"scenario {cells[header.index('scenario')]!r} is not a scenario number"
+            elif spec is not None and not 0 <= r["scenario"] < spec.n_scenarios:
+                why = f"scenario {r['scenario']} is not one of this sweep's 0..{spec.n_scenarios - 1}"
+            elif names is not None and r.get("controller") not in names:
+                why = f"controller {r.get('controller')!r} is not one of this sweep's"
+            elif "pass" in r and not isinstance(r["pass"], bool):
+                why = f"pass {cells[header.index('pass')]!r} is not true or false"
+        if why is not None:
+            if bad is not None:
+                bad.append((line, why))
+            continue
+        rows.append(r)
+    return rows
+
+
+def spec_controllers(spec: SweepSpec) -> list[str]:
+    return [c["name"] for c in base_document(spec)["controllers"]]
 
 
 def _csv_text(rows: list[dict[str, Any]], cols: list[str], header: bool = False) -> str:
@@ -93,22 +173,23 @@ def _csv_text(rows: list[dict[str, Any]], cols: list[str], header: bool = False)
 
 
 def _append(path: Path, text: str) -> None:
-    """One write of whole lines with O_APPEND, then fsync: a scenario's rows land together."""
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+    """One write of whole lines with O_APPEND, then fsync: a scenario's rows land together.
+    Never through a link; a write that fails (a full disk) is cut back, so no partial row is
+    left."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
     try:
-        data = text.encode()
-        while data:
-            n = os.write(fd, data)
-            data = data[n:]
-        os.fsync(fd)
+        size = os.fstat(fd).st_size
+        try:
+            data = text.encode()
+            while data:
+                n = _write(fd, data)
+                data = data[n:]
+            os.fsync(fd)
+        except OSError:
+            os.ftruncate(fd, size)
+            raise
     finally:
         os.close(fd)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 @dataclass
@@ -119,29 +200,64 @@ class SweepResult:
     ran: int  #: scenarios run by this call (resume: the ones left)
 
 
-def prepare_cases(spec: SweepSpec, out: Path, indices: list[int]) -> dict[int, Path]:
-    """Write ``cases/<index>.toml`` for each index (atomically) and check each by reading it
+def prepare_case(spec: SweepSpec, base: dict[str, Any], out: Path, i: int) -> Path:
+    """Write ``cases/<i>.toml`` (atomically, never through a link) and check it by reading it
     as a study; a bad drawn value is reported against the sweep file's ``[vary]`` key."""
+    doc, vals = case_document(spec, base, i)
+    path = out / "cases" / f"{i}.toml"
+    header = (
+        f"Scenario {i} of sweep {spec.name!r} ({spec.path}), seed {spec.seed}.\n"
+        f"A complete study: `wdr-control run {path}` reproduces its rows of runs.csv."
+    )
+    ensure_subdir(out, "cases")
+    write_text(out, f"cases/{i}.toml", dumps(doc, header))
+    try:
+        load_study(path)
+    except ConfigError as exc:
+        for k, v in vals.items():
+            if exc.key and (exc.key.strip('"').split(".")[-1] == k.split(".")[-1] or k in exc.key):
+                raise ConfigError(spec.path, f'vary."{k}"', f"scenario {i}: {v!r}: {exc.message}") from None
+        raise
+    return path
+
+
+def prepare_cases(spec: SweepSpec, out: Path, indices: list[int]) -> dict[int, Path]:
+    """:func:`prepare_case` for each index."""
     base = base_document(spec)
-    (out / "cases").mkdir(exist_ok=True)
-    paths = {}
-    for i in indices:
-        doc, vals = case_document(spec, base, i)
-        path = out / "cases" / f"{i}.toml"
-        header = (
-            f"Scenario {i} of sweep {spec.name!r} ({spec.path}), seed {spec.seed}.\n"
-            f"A complete study: `wdr-control run {path}` reproduces its rows of runs.csv."
+    return {i: prepare_case(spec, base, out, i) for i in indices}
+
+
+def check_workers(workers: int) -> int:
+    """``workers`` if it is 1 .. :func:`~wdr_control.sweep.engines.max_workers`."""
+    top = max_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= top:
+        raise ConfigError(
+            None,
+            "--workers",
+            f"{workers!r}: expected 1 to {top} worker processes (4 per core of this machine, at most 256)",
         )
-        _write_atomic(path, dumps(doc, header))
-        try:
-            load_study(path)
-        except ConfigError as exc:
-            for k, v in vals.items():
-                if exc.key and (exc.key.strip('"').split(".")[-1] == k.split(".")[-1] or k in exc.key):
-                    raise ConfigError(spec.path, f'vary."{k}"', f"scenario {i}: {v!r}: {exc.message}") from None
-            raise
-        paths[i] = path
-    return paths
+    return workers
+
+
+def resume_command(
+    spec: SweepSpec,
+    out: Path,
+    workers: int | None = None,
+    engine: str = "local",
+    scheduler: str | None = None,
+) -> str:
+    """The command line that resumes this sweep into ``out`` (with ``--seed`` when the sweep
+    was drawn with another seed than its file's)."""
+    argv = ["wdr-control", "sweep", str(spec.path), "--out", str(out)]
+    if spec.name.endswith(f"-seed{spec.seed}") and spec.raw.get("seed") == spec.seed:
+        argv += ["--seed", str(spec.seed)]
+    if engine != "local":
+        argv += ["--engine", engine]
+    if scheduler:
+        argv += ["--scheduler", scheduler]
+    if workers is not None:
+        argv += ["--workers", str(workers)]
+    return shlex.join([*argv, "--resume"])
 
 
 def run_sweep(
@@ -154,6 +270,8 @@ def run_sweep(
     plots: bool = True,
     log: Callable[[str], None] = print,
     progress: bool = True,
+    force: bool = False,
+    dashboard: bool = False,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its folder.
 
@@ -161,43 +279,67 @@ def run_sweep(
     ----------
     spec : SweepSpec
     out : path, optional
-        Results folder (default ``results/<sweep name>``), same safety rules as ``run``.
+        Results folder (default ``results/<sweep name>``), same safety rules as ``run``; it is
+        locked while the sweep runs (a second sweep into it stops at once, naming the first).
     workers : int, optional
-        Processes (default: the cores of this machine); ``1`` with ``engine="local"`` runs in
-        this process.
+        Processes (default: the cores of this machine; at most 4 per core, and 256); ``1``
+        with ``engine="local"`` runs in this process.
     engine : "local" or "dask"
     scheduler : str, optional
-        Dask scheduler address (``tcp://host:8786``); without it a LocalCluster of ``workers``.
+        Dask scheduler address (``tls://host:8786``); without it a TLS-secured LocalCluster of
+        ``workers``.  Results are unpickled from it: give only a cluster you control.
     resume : bool
         Keep the rows of ``runs.csv`` and run only the scenarios missing there.
     plots : bool
     log : callable
     progress : bool
         A progress bar with ETA on stderr (tqdm).
+    force : bool
+        Write into a folder that holds another command's results (they are kept).
+    dashboard : bool
+        The local Dask cluster serves its dashboard on 127.0.0.1:8787.
 
     Raises
     ------
     KeyboardInterrupt
-        After Ctrl-C, once the finished rows are safe in ``runs.csv``.
+        After Ctrl-C (or SIGTERM), once the finished rows are safe in ``runs.csv``.
+    WorkerLostError
+        A worker process died; the finished rows are safe in ``runs.csv``.
     """
     if engine not in ENGINES:
         raise ConfigError(None, None, f"unknown engine {engine!r} (expected one of {', '.join(ENGINES)})")
-    workers = workers or default_workers()
-    out = check_out_dir(out if out else Path("results") / spec.name)
+    given_workers = workers
+    workers = check_workers(workers if workers is not None else min(default_workers(), max_workers()))
+    controllers = spec_controllers(spec)
+    if not controllers:
+        raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
+    with results_folder(out if out else Path("results") / spec.name, "sweep", force) as held:
+        return _run_sweep(
+            spec, held, workers, given_workers, engine, scheduler, resume, plots, log, progress, controllers, dashboard
+        )
+
+
+def _run_sweep(
+    spec, out, workers, given_workers, engine, scheduler, resume, plots, log, progress, controllers, dashboard
+) -> SweepResult:
     cols = columns(spec)
     runs = out / "runs.csv"
     meta = out / "sweep.json"
-    controllers = [c["name"] for c in base_document(spec)["controllers"]]
-    if not controllers:
-        raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
     done: set[int] = set()
+    out = claim_dir(out)
     if resume and runs.is_file():
         old = _fingerprint(meta)
         if old is not None and old != spec.fingerprint():
             raise OutputError(
                 f"{out}: was written by a different sweep file or base study; run without --resume to start again"
             )
-        rows = read_runs(runs, cols)
+        bad: list[tuple[int, str]] = []
+        rows = read_runs(runs, cols, spec, bad)
+        for line, why in bad:
+            print(
+                f"wdr-control: warning: {runs}: line {line}: {why}; row dropped, its scenario runs again",
+                file=sys.stderr,
+            )
         have: dict[int, set] = {}
         for r in rows:
             have.setdefault(r["scenario"], set()).add(r["controller"])
@@ -210,32 +352,41 @@ def run_sweep(
             if k not in seen:
                 seen.add(k)
                 unique.append(r)
-        out = claim_dir(out)
-        _write_atomic(runs, _csv_text(unique, cols, header=True))
+        write_text(out, "runs.csv", _csv_text(unique, cols, header=True))
     else:
-        out = claim_dir(out)
-        _write_atomic(runs, _csv_text([], cols, header=True))
+        write_text(out, "runs.csv", _csv_text([], cols, header=True))
     todo = [i for i in range(spec.n_scenarios) if i not in done]
     record_files(out, ["runs.csv", "sweep.json"] + [f"cases/{i}.toml" for i in range(spec.n_scenarios)])
-    write_json(meta, {"sweep": spec.path, "fingerprint": spec.fingerprint(), "scenarios": spec.n_scenarios})
-    cases = prepare_cases(spec, out, list(range(spec.n_scenarios)))
-    jobs = [(i, cases[i]) for i in todo]
+    write_text(
+        out, "sweep.json", _json({"sweep": spec.path, "fingerprint": spec.fingerprint(), "scenarios": spec.n_scenarios})
+    )
+    base = base_document(spec)
+    ensure_subdir(out, "cases")
+    if todo:  # the first case is checked before the engine starts: a bad [vary] value fails at once
+        first = prepare_case(spec, base, out, todo[0])
+
+    def jobs() -> Iterator[tuple[int, Path]]:
+        for n, i in enumerate(todo):  # each case file is written just before its scenario is submitted
+            yield i, first if n == 0 else prepare_case(spec, base, out, i)
+
     log(
         f"sweep {spec.name}: {spec.n_scenarios} scenarios x {len(controllers)} controllers "
-        f"({len(done)} done, {len(jobs)} to run) on {engine}"
+        f"({len(done)} done, {len(todo)} to run) on {engine}"
         f"{'' if engine == 'dask' and scheduler else f' with {workers} worker(s)'}"
     )
+    hint = resume_command(spec, out, given_workers, engine, scheduler)
     stop_after = int(os.environ.get(STOP_AFTER_ENV, "0") or 0)
     t0 = time.perf_counter()
-    if engine == "dask":
-        stream = run_dask(jobs, workers, scheduler)
-    elif workers == 1:
-        stream = run_inline(jobs)
-    else:
-        stream = run_local(jobs, workers)
-    bar = _bar(len(jobs), spec.name, progress)
+    bar = _bar(len(todo), spec.name, progress)
     ran = 0
+    stream = None
     try:
+        if engine == "dask":
+            stream = run_dask(jobs(), workers, scheduler, dashboard)
+        elif workers == 1:
+            stream = run_inline(jobs())
+        else:
+            stream = run_local(jobs(), workers)
         for index, rows in stream:
             for r in rows:
                 r["scenario"] = index
@@ -246,33 +397,61 @@ def run_sweep(
             _append(runs, _csv_text(rows, cols))
             ran += 1
             bar.update(1)
-            if stop_after and ran >= stop_after and ran < len(jobs):
+            if stop_after and ran >= stop_after and ran < len(todo):
                 raise KeyboardInterrupt
     except KeyboardInterrupt:
         bar.close()
-        stream.close()
+        if stream is not None:
+            stream.close()
         log(f"sweep {spec.name}: interrupted; {len(done) + ran} of {spec.n_scenarios} scenarios kept in {runs}")
-        log(f"continue with: wdr-control sweep {spec.path} --out {out} --resume")
+        log(f"continue with: {hint}")
         raise
+    except BrokenProcessPool:
+        bar.close()
+        stream.close()
+        log(f"continue with: {hint}")
+        raise WorkerLostError(
+            f"sweep {spec.name}: a worker process died (killed, or out of memory); "
+            f"{len(done) + ran} of {spec.n_scenarios} scenarios kept in {runs}; continue with: {hint}"
+        ) from None
     finally:
         bar.close()
     wall = time.perf_counter() - t0
-    rows = read_runs(runs, cols)
-    summary = summarise(spec, rows, controllers, load_study(cases[0]).criteria)
+    rows = read_runs(runs, cols, spec)
+    criteria_case = out / "cases" / "0.toml"
+    if not criteria_case.is_file():
+        criteria_case = prepare_case(spec, base, out, 0)
+    summary = summarise(spec, rows, controllers, load_study(criteria_case).criteria)
     summary.update(engine=engine, workers=workers if not scheduler else None, wall_s=wall, ran=ran)
     names = ["summary.json"]
     if plots:
-        from ..output.sweep_plots import plot_sweep
-
-        names += [p.name for p in plot_sweep(rows, spec, controllers, influential_keys(rows, spec), out)]
+        names += _plots(rows, spec, controllers, out)
     record_files(out, names)
-    write_json(out / "summary.json", clean_nan(summary))
+    write_text(out, "summary.json", _json(clean_nan(summary)))
     return SweepResult(summary, out, rows, ran)
 
 
-def _fingerprint(meta: Path) -> str | None:
-    import json
+def _json(obj) -> str:
+    """The text :func:`~wdr_control.output.writers.write_json` writes."""
+    return json.dumps(obj, indent=2, allow_nan=False, default=_json_default) + "\n"
 
+
+def _plots(rows, spec, controllers, out: Path) -> list[str]:
+    """The plots, drawn into a private folder inside ``out`` and moved in (never written
+    through a link at their names)."""
+    from ..output.sweep_plots import plot_sweep
+
+    tmp = Path(tempfile.mkdtemp(prefix=".plots-", dir=out))
+    try:
+        names = [p.name for p in plot_sweep(rows, spec, controllers, influential_keys(rows, spec), tmp)]
+        for n in names:
+            os.replace(tmp / n, out / n)
+        return names
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _fingerprint(meta: Path) -> str | None:
     try:
         return json.loads(meta.read_text())["fingerprint"]
     except (OSError, ValueError, KeyError, TypeError):

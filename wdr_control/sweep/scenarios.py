@@ -8,7 +8,6 @@ random draws come from ``numpy.random.default_rng(SeedSequence([seed, i]))`` in 
 from __future__ import annotations
 
 import copy
-import itertools
 from pathlib import Path
 from typing import Any
 
@@ -38,11 +37,21 @@ def scenario_values(spec: SweepSpec, index: int) -> dict[str, Any]:
     if not 0 <= index < spec.n_scenarios:
         raise IndexError(index)
     g, _s = divmod(index, spec.samples)
-    point = list(itertools.product(*[v.grid for v in spec.grid]))[g] if spec.grid else ()
+    point = _grid_point([v.grid for v in spec.grid], g)
     grid_vals = {v.key: val for v, val in zip(spec.grid, point)}
     rng = np.random.default_rng(np.random.SeedSequence([spec.seed, index]))
     drawn = {v.key: draw(v, rng) for v in spec.draws}
     return {v.key: grid_vals[v.key] if v.grid is not None else drawn[v.key] for v in spec.vary}
+
+
+def _grid_point(axes: list[tuple[Any, ...]], g: int) -> tuple[Any, ...]:
+    """Point ``g`` of the Cartesian product of ``axes`` in ``itertools.product`` order (the
+    last axis fastest), without building the product (a grid of 10^5 points is 10^5 lookups)."""
+    point = []
+    for axis in reversed(axes):
+        g, k = divmod(g, len(axis))
+        point.append(axis[k])
+    return tuple(reversed(point))
 
 
 def _absolute(ref: str, kind: str, referrer: str | Path, key: str) -> str:
