@@ -26,7 +26,7 @@ from wdr_control.metrics import judge, result_metrics
 from wdr_control.model import make_env
 from wdr_control.settings import load_study
 from wdr_control.simulation import _finite_command, command_bound, simulate
-from wdr_control.sweep.worker import flatten, run_case
+from wdr_control.sweep.worker import METRIC_COLUMNS, flatten, run_case
 
 from .conftest import shipped_model, shipped_study
 
@@ -253,6 +253,7 @@ def test_persistent_nan_compass_fails_the_run_with_the_sensor_named_exit_1(tmp_p
 
 def test_the_sweep_row_has_the_sensor_faults_column(tmp_path, monkeypatch):
     _inject(monkeypatch, "r_float", math.inf, at=5.0)
+    assert "sensor_faults" in METRIC_COLUMNS  # a runs.csv column
     rows = run_case(_study_file(tmp_path, [PID_ENTRY], duration=20.0))
     assert rows[0]["sensor_faults"] == "1 x r_float not finite"
     assert flatten({"sensor_faults": {}})["sensor_faults"] == ""

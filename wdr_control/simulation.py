@@ -29,7 +29,7 @@ from .model import IX, OUT_IX, ModelParams, make_env
 from .model.sea import plant_size
 from .model.wdr import is_irregular, make_sea, sea_input
 from .plant import Plant, measure
-from .settings.study import ControllerSpec, Study
+from .settings.study import ControllerSpec, Criteria, Study
 
 #: CSV columns (at least these, in this order), recorded every ``record_dt_s``
 COLUMNS = (
@@ -86,7 +86,7 @@ class SimResult:
     sensor_channel_faults: dict[str, int] = field(default_factory=dict)
     #: the study's ``[criteria] max_failure_fraction``: a sensor invalid in a larger share of the
     #: samples fails the run (:func:`~wdr_control.controllers.sensor_gate.failed_channels`)
-    max_failure_fraction: float = 0.01
+    max_failure_fraction: float = Criteria.max_failure_fraction
 
 
 def initial_state(study: Study) -> np.ndarray:
