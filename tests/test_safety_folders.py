@@ -297,11 +297,13 @@ def test_resume_hint_after_ctrl_c_of_a_seed_sweep_resumes(tmp_path, capsys, monk
     sweep = _sweep_file(tmp_path, samples=3)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv(STOP_AFTER_ENV, "1")
-    assert main(["sweep", str(sweep), "--seed", "5", "--workers", "1", "--no-plots", "--no-progress"]) == 130
+    argv = ["sweep", str(sweep), "--seed", "5", "--workers", "1", "--no-plots", "--no-progress", "--no-plugins"]
+    assert main(argv) == 130
     out = capsys.readouterr().out
     hint = next(line for line in out.splitlines() if line.startswith("continue with: "))
     argv = shlex.split(hint[len("continue with: ") :])
     assert argv[:2] == ["wdr-control", "sweep"] and "--seed" in argv and argv[argv.index("--seed") + 1] == "5"
+    assert "--no-plugins" in argv and argv[-1] == "--resume"
     monkeypatch.delenv(STOP_AFTER_ENV)
     assert main([*argv[1:], "--no-plots", "--no-progress"]) == 0
     assert "1 done, 2 to run" in capsys.readouterr().out
@@ -358,6 +360,18 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     assert "Traceback" not in stderr and "continue with: wdr-control sweep" in stdout
     assert len(read_runs(out / "runs.csv")) >= 1
     assert _wait_for(lambda: not any(_alive(w) for w in workers), 10)
+
+
+def test_sigterm_of_run_leaves_nothing_and_exits_143(tmp_path):
+    p = _study(tmp_path, duration=60000.0)
+    proc = _cli("run", p, "--no-plots", cwd=tmp_path)
+    assert "running pid-paper" in proc.stdout.readline()
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, (proc.returncode, err[-3000:])
+    assert "Traceback" not in err
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["s.toml"]  # no results, no staging folder
 
 
 def test_a_killed_worker_keeps_the_finished_rows(tmp_path):

@@ -109,6 +109,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         force=args.force,
         dashboard=args.dashboard,
+        resume_options=("--no-plugins",) if args.no_plugins else (),
     )
     if args.json:
         print(json.dumps(res.summary, indent=2))

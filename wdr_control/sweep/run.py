@@ -245,9 +245,10 @@ def resume_command(
     workers: int | None = None,
     engine: str = "local",
     scheduler: str | None = None,
+    options: tuple[str, ...] = (),
 ) -> str:
     """The command line that resumes this sweep into ``out`` (with ``--seed`` when the sweep
-    was drawn with another seed than its file's)."""
+    was drawn with another seed than its file's, and ``options``, e.g. ``--no-plugins``)."""
     argv = ["wdr-control", "sweep", str(spec.path), "--out", str(out)]
     if spec.name.endswith(f"-seed{spec.seed}") and spec.raw.get("seed") == spec.seed:
         argv += ["--seed", str(spec.seed)]
@@ -257,7 +258,7 @@ def resume_command(
         argv += ["--scheduler", scheduler]
     if workers is not None:
         argv += ["--workers", str(workers)]
-    return shlex.join([*argv, "--resume"])
+    return shlex.join([*argv, *options, "--resume"])
 
 
 def run_sweep(
@@ -272,6 +273,7 @@ def run_sweep(
     progress: bool = True,
     force: bool = False,
     dashboard: bool = False,
+    resume_options: tuple[str, ...] = (),
 ) -> SweepResult:
     """Run (or resume) a sweep and write its folder.
 
@@ -298,6 +300,8 @@ def run_sweep(
         Write into a folder that holds another command's results (they are kept).
     dashboard : bool
         The local Dask cluster serves its dashboard on 127.0.0.1:8787.
+    resume_options : tuple of str
+        Options the printed resume command repeats (e.g. ``("--no-plugins",)``).
 
     Raises
     ------
@@ -315,12 +319,24 @@ def run_sweep(
         raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
     with results_folder(out if out else Path("results") / spec.name, "sweep", force) as held:
         return _run_sweep(
-            spec, held, workers, given_workers, engine, scheduler, resume, plots, log, progress, controllers, dashboard
+            spec,
+            held,
+            workers,
+            given_workers,
+            engine,
+            scheduler,
+            resume,
+            plots,
+            log,
+            progress,
+            controllers,
+            dashboard,
+            resume_options,
         )
 
 
 def _run_sweep(
-    spec, out, workers, given_workers, engine, scheduler, resume, plots, log, progress, controllers, dashboard
+    spec, out, workers, given_workers, engine, scheduler, resume, plots, log, progress, controllers, dashboard, options
 ) -> SweepResult:
     cols = columns(spec)
     runs = out / "runs.csv"
@@ -374,7 +390,7 @@ def _run_sweep(
         f"({len(done)} done, {len(todo)} to run) on {engine}"
         f"{'' if engine == 'dask' and scheduler else f' with {workers} worker(s)'}"
     )
-    hint = resume_command(spec, out, given_workers, engine, scheduler)
+    hint = resume_command(spec, out, given_workers, engine, scheduler, options)
     stop_after = int(os.environ.get(STOP_AFTER_ENV, "0") or 0)
     t0 = time.perf_counter()
     bar = _bar(len(todo), spec.name, progress)
