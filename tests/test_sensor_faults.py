@@ -87,8 +87,9 @@ def test_gate_counts_each_bad_sample_by_reason_and_substitutes_the_last_valid_on
 def test_gate_ranges_are_physical():
     s = GateSettings(rudder_max_rad=math.radians(30.0))
     gate = SensorGate(settings=s)
-    # continuous headings: many turns are valid, 1e308 is not; 10 rad/s, 20 m/s, twice the rudder limit
-    assert gate.reason("psi_float", 100 * 2 * math.pi) is None
+    # continuous headings: any number of turns a run can make is valid, 1e308 is not; 10 rad/s,
+    # 20 m/s, twice the rudder limit
+    assert gate.reason("psi_float", -1e8) is None
     assert gate.reason("psi_glider", 1e308) == "psi_glider out of range"
     assert gate.reason("r_float", 9.9) is None and gate.reason("r_float", -10.5) == "r_float out of range"
     assert gate.reason("float_vn", 19.0) is None and gate.reason("float_vn", 21.0) == "float_vn out of range"

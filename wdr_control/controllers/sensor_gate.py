@@ -1,7 +1,7 @@
 """The sensor gate: every measurement a controller uses is checked where it enters the controller.
 
 A sample of a sensor is *invalid* when it is not a finite number or lies outside the range the
-sensor can physically report (:class:`GateSettings`): a heading beyond a thousand turns, a yaw
+sensor can physically report (:class:`GateSettings`): a heading beyond 1e9 rad, a yaw
 rate faster than 10 rad/s, a GPS velocity beyond 20 m/s, a rudder angle beyond the rudder's
 limit plus a margin.  :meth:`SensorGate.check` counts each invalid sample as a *sensor fault*
 by reason (``"psi_float not finite"``, ``"r_glider out of range"``) and hands the controller
@@ -62,14 +62,15 @@ _KIND = {
 class GateSettings:
     """Physical range of each sensor (SI, rad); a sample outside it is a fault.
 
-    ``max_heading_rad``: headings are continuous (unwrapped), so a thousand turns either way;
+    ``max_heading_rad``: headings are continuous (unwrapped), so only a value no run can reach
+    (10 rad/s for the longest run, 1e7 s, is 1e8 rad) is out of range: garbage such as 1e300;
     ``max_yaw_rate_rads``: 10 rad/s (a WDR turns at a few deg/s); ``max_velocity_mps``: 20 m/s
     per GPS component (a WDR makes about 1 m/s); ``rudder_margin``: the rudder feedback may
     exceed the design model's limit by this share of it (the vehicle's actuator may differ
     from the design model's, e.g. a sweep's ``[plant]`` mismatch).
     """
 
-    max_heading_rad: float = 2000.0 * math.pi
+    max_heading_rad: float = 1e9
     max_yaw_rate_rads: float = 10.0
     max_velocity_mps: float = 20.0
     rudder_max_rad: float = math.radians(30.0)
