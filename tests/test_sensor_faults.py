@@ -247,7 +247,7 @@ def test_persistent_nan_compass_fails_the_run_with_the_sensor_named_exit_1(tmp_p
         assert m[name]["failed"] and m[name]["sensor_faults"] == {"psi_float not finite": 110}
         assert not m[name]["criteria"]["max_failure_fraction"]
         assert any("float compass (psi_float)" in msg for msg in m[name]["messages"])
-        assert f"FAILED: {name}: sensor psi_float invalid in 110 of 120 samples" in printed.out
+        assert f"FAILED: {name}: sensor float compass (psi_float) invalid in 110 of 120 samples" in printed.out
     assert "controller(s) failed: pid, lqi" in printed.err
     assert "Traceback" not in printed.err
 

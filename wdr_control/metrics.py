@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .controllers.sensor_gate import describe as describe_sensor
 from .controllers.sensor_gate import failed_channels
 
 SETTLE_BAND_DEG = 2.0
@@ -290,7 +291,7 @@ def run_warnings(res) -> list[str]:
     channels = getattr(res, "sensor_channel_faults", {}) or {}
     for c in failed_sensors(res):
         out.append(
-            f"sensor {c} invalid in {channels[c]} of {res.samples} samples, more than "
+            f"sensor {describe_sensor(c)} invalid in {channels[c]} of {res.samples} samples, more than "
             f"max_failure_fraction = {res.max_failure_fraction:g}"
         )
     s = res.solver or {}
