@@ -187,6 +187,8 @@ def test_one_nan_compass_sample_is_a_counted_fault_not_a_pinned_rudder(monkeypat
     assert np.max(np.abs(res.columns["rudder_deg"][tail])) < 10.0  # not pinned at +-30 deg
     assert any("1 x psi_float not finite" in msg for msg in res.messages)
     assert any("sensor faults: 1 x psi_float not finite" in w for w in m["warnings"])
+    if name == "nmpc":  # on main the EKF went non-finite: 115 of 120 samples without a valid plan
+        assert res.solver["failures"] == 0
 
 
 def test_a_bad_rudder_feedback_sample_is_a_fault_of_its_own(monkeypatch):
