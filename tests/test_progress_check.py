@@ -22,7 +22,7 @@ def _ms(rate_per_rad: float = 0.05):
 
         return roll
 
-    return SimpleNamespace(Ts=1.0, interval=SimpleNamespace(mapaccum=mapaccum))
+    return SimpleNamespace(Ts=1.0, interval_rollout=mapaccum)
 
 
 def _snap(psi: float, rudder: float) -> Snapshot:
