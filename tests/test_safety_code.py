@@ -529,3 +529,23 @@ def test_sweep_seed_beyond_64_bits_is_one_line(tmp_path, capsys):
     p = tmp_path / "sw.toml"
     p.write_text('name = "sw"\nbase = "base.toml"\nseed = 1180591620717411303424\n[vary]\n"waves.height_m" = [0.1]\n')
     _one_line_exit2(capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")], str(p), "'seed'")
+
+
+@pytest.mark.parametrize(
+    "fixed,key",
+    [
+        ('"duration_s" = "abc"', 'fixed."duration_s"'),
+        ('"duration_s" = 1e-300', "fixed"),
+        ('"waves.height_m" = 1e308', 'fixed."waves.height_m"'),
+    ],
+)
+def test_a_bad_fixed_value_names_the_sweep_key(tmp_path, capsys, fixed, key):
+    """A bad ``[fixed]`` value is reported against the sweep file's key when the sweep is read
+    (not as a mistake in a scenario's case file)."""
+    (tmp_path / "base.toml").write_text(PID_STUDY.format(name="base"))
+    p = tmp_path / "sw.toml"
+    p.write_text(f'name = "sw"\nbase = "base.toml"\n[fixed]\n{fixed}\n[vary]\n"waves.length_m" = [8.0]\n')
+    line = _one_line_exit2(
+        capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")], f"{p}: key '{key}'"
+    )
+    assert "cases" not in line and not (tmp_path / "o").exists()

@@ -368,7 +368,13 @@ def _waves(wr: TableReader | None) -> Waves | None:
 def load_study(path: str | Path) -> Study:
     """Read and check a study file (see ``studies/default.toml``)."""
     path = Path(path)
-    top = TableReader(read_toml(path), path)
+    return study_from_data(read_toml(path), path)
+
+
+def study_from_data(data: dict[str, Any], path: str | Path) -> Study:
+    """Check a parsed study (``data``, as read from ``path``: names relative to its folder)."""
+    path = Path(path)
+    top = TableReader(data, path)
     name = check_name(top.raw("name", path.stem), path, "name")
     model_ref = top.string("model", "ocean_rambler")
     model_path = resolve_named_file(model_ref, "models", path, "model")

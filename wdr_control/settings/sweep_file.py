@@ -16,7 +16,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from .locate import resolve_named_file, shipped_dir
-from .study import MAX_SEED, Criteria, load_study, read_criteria
+from .study import MAX_SEED, Criteria, load_study, read_criteria, study_from_data
 from .study import refuse_plugins as refuse_in_study
 from .toml_reader import TableReader, read_toml
 
@@ -163,7 +163,49 @@ def load_sweep(path: str | Path) -> SweepSpec:
     spec = SweepSpec(name, str(path), str(base_path), controllers, samples, seed, vary, tuple(fixed), criteria, data)
     if spec.n_scenarios > 1_000_000:
         raise ConfigError(path, "samples", f"{spec.n_scenarios} scenarios is more than 1,000,000")
+    if fixed:
+        _check_fixed(spec)
     return spec
+
+
+def _check_fixed(spec: SweepSpec) -> None:
+    """Check the ``[fixed]`` values on the base study, so that a bad one is reported against
+    the sweep file's ``fixed."<key>"`` (not as a mistake in every scenario's case file)."""
+    path, base = Path(spec.path), Path(spec.base_path)
+    doc = read_toml(base)
+    for key, value in spec.fixed:
+        where = f'fixed."{key}"'
+        table = next((t for t in ("plant.scale.", "plant.set.") if key.startswith(t)), None)
+        if table is not None:
+            node = doc.setdefault("plant", {})
+            if not isinstance(node, dict) or not isinstance(node.setdefault(table.split(".")[1], {}), dict):
+                raise ConfigError(path, where, f"{table.rstrip('.')} is not a table of the base study {base}")
+            node[table.split(".")[1]][key[len(table) :]] = value
+            continue
+        parts = key.split(".")
+        node = doc
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ConfigError(path, where, f"{part!r} is not a table of the base study {base}")
+        if key == "setpoint.heading_deg":
+            node.pop("schedule", None)
+        if key == "plant.model" and isinstance(value, str):
+            value = str(resolve_named_file(value, "models", path, where))
+        node[parts[-1]] = value
+    try:
+        study_from_data(doc, base)
+    except ConfigError as exc:
+        if exc.path == str(base) and exc.key:
+            bare = exc.key.replace('"', "")
+            for key, value in spec.fixed:
+                if bare == key or bare.startswith(key + "."):
+                    raise ConfigError(path, f'fixed."{key}"', f"{value!r}: {exc.message}") from None
+        try:
+            load_study(base)
+        except ConfigError:
+            raise exc from None  # the base study itself is wrong
+        raise ConfigError(path, "fixed", f"with these values the base study is refused: {exc}") from None
 
 
 def refuse_plugins(spec: SweepSpec) -> None:
