@@ -254,6 +254,32 @@ def test_persistent_nan_compass_fails_the_run_with_the_sensor_named_exit_1(tmp_p
     assert "Traceback" not in printed.err
 
 
+GATED_PLUGIN = """
+from wdr_control.controllers import Controller, wrap_pi
+from wdr_control.controllers.sensor_gate import SensorGate
+
+class Gated(Controller):
+    def __init__(self, name, settings, context):
+        super().__init__(name, settings, context)
+        self.sensor_gate = SensorGate.for_context(context, ("psi_float",))
+
+    def step(self, meas, setpoint):
+        meas = self.sensor_gate.check(meas).meas
+        return 0.5 * wrap_pi(setpoint.at(meas.t_s) - meas.psi_float)
+"""
+
+
+def test_a_plugin_with_a_sensor_gate_gets_its_faults_reported_run_after_run(tmp_path, monkeypatch):
+    (tmp_path / "gated_ctl.py").write_text(GATED_PLUGIN)
+    entry = '[[controllers]]\nname = "gated"\ntype = "python"\nclass = "gated_ctl:Gated"\n'
+    study = load_study(_study_file(tmp_path, [entry], duration=10.0))
+    ctl = simulation.make_controller(study.controllers[0], study)
+    _inject(monkeypatch, "psi_float", 1e300, at=5.0)
+    for _ in range(2):  # the gate is reset by the simulation: the second run counts its own faults
+        res = simulate(study, ctl)
+        assert res.sensor_faults == {"psi_float out of range": 1} and res.faults == 0
+
+
 def test_the_sweep_row_has_the_sensor_faults_column(tmp_path, monkeypatch):
     _inject(monkeypatch, "r_float", math.inf, at=5.0)
     assert "sensor_faults" in METRIC_COLUMNS  # a runs.csv column

@@ -272,6 +272,9 @@ def simulate(
     cmds = np.empty(n_blocks)
     logs: dict[str, np.ndarray] = {}
     _guarded(study, ctl, 0.0, ctl.reset)
+    gate = getattr(ctl, "sensor_gate", None)
+    if gate is not None:  # this run's counts only, whatever the controller's reset did
+        gate.reset()
     faults, last_cmd, bound = 0, 0.0, command_bound(study.plant_model.rudder_max)
     wall0 = time.perf_counter()
     next_report = 0.05
@@ -309,7 +312,6 @@ def simulate(
         progress(1.0)
     cols = _record(study, plant, traj, env_true, cmds, n, logs)
     sched = study.setpoint.change_times() if study.setpoint else []
-    gate = getattr(ctl, "sensor_gate", None)
     sensor = dict(gate.faults) if gate is not None else {}
     channels = dict(gate.channel_faults) if gate is not None else {}
     limit = float(study.criteria.max_failure_fraction)

@@ -70,7 +70,7 @@ class Controller:
     #: controller that uses ``Setpoint.known`` sets it to the study's ``[setpoint] preview_s``)
     preview_s: float = 0.0
     #: the check of the measurements this controller uses (None: it checks none, e.g. open
-    #: loop); its fault counts are reported by the simulation; reset it in :meth:`reset`
+    #: loop); the simulation resets it before a run and reports its fault counts
     sensor_gate: SensorGate | None = None
 
     def __init__(self, name: str, settings: dict[str, Any], context: ControlContext):
