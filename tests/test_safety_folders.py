@@ -320,10 +320,10 @@ def _wait_for(cond, timeout, step=0.1):
     return cond()
 
 
-def _start_pool_sweep(tmp_path, samples=6, duration=300.0):
+def _start_pool_sweep(tmp_path, samples=6, duration=300.0, *extra):
     sweep = _sweep_file(tmp_path, samples=samples, duration=duration)
     out = tmp_path / "o"
-    proc = _cli(*_sweep_argv(sweep, out, "--workers", "2"), cwd=tmp_path)
+    proc = _cli(*_sweep_argv(sweep, out, "--workers", "2", *extra), cwd=tmp_path)
     assert _wait_for(lambda: len(_children(proc.pid)) >= 2 or proc.poll() is not None, 60), "no workers started"
     return proc, out
 
@@ -341,9 +341,13 @@ def _workers_of(pid):
     return out
 
 
-def test_workers_exit_when_the_sweep_is_killed(tmp_path):
-    proc, _ = _start_pool_sweep(tmp_path)
-    assert _wait_for(lambda: len(_workers_of(proc.pid)) == 2, 60)
+@pytest.mark.parametrize("engine", ["local", "dask"])
+def test_workers_exit_when_the_sweep_is_killed(tmp_path, engine):
+    if engine == "dask":
+        pytest.importorskip("distributed")
+    proc, _ = _start_pool_sweep(tmp_path, 6, 300.0, "--engine", engine)
+    assert _wait_for(lambda: len(_workers_of(proc.pid)) == 2, 60), _workers_of(proc.pid)
+    time.sleep(1.0)  # the workers are running scenarios
     workers = _workers_of(proc.pid)
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=30)
