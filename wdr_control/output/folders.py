@@ -273,7 +273,8 @@ def _holder(lock: Path) -> str:
         finally:
             os.close(fd)
         info = json.loads(text)
-        return f"pid {int(info['pid'])} on {str(info['host'])[:64]}: {str(info['command'])[:200]}"
+        line = " ".join(f"pid {int(info['pid'])} on {str(info['host'])[:64]}: {str(info['command'])[:200]}".split())
+        return line  # one line whatever the holder's command line holds
     except (OSError, ValueError, KeyError, TypeError):
         return "another process"
 
