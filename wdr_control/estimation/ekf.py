@@ -283,38 +283,28 @@ class CurrentEKF:
             self.P[i, i] = std**2
 
     def _update(self, meas, invalid: Collection[str] = ()) -> None:
-        if invalid:
-            self._update_valid(meas, invalid)
-            return
+        """Measurement update with every channel, or with the valid ones only when ``invalid``
+        names some (none valid: no update); the innovation statistics skip such a sample (the
+        next one starts a new difference)."""
         y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider, meas.float_vn, meas.float_ve])
+        keep = [i for i, c in enumerate(MEAS_CHANNELS) if c not in invalid] if invalid else None
+        if keep is not None:
+            self._nu_prev = None
+            if not keep:
+                return
         yh, H = self._meas(self.z, meas.rudder, self.env)
         yh, H = np.array(yh).ravel(), np.array(H)
+        if keep is not None:
+            y, yh, H = y[keep], yh[keep], H[keep]
         nu = y - yh
         HPH = H @ self.P @ H.T
-        if self.s.adapt_noise:
-            self._adapt(nu, np.diag(HPH))
-        R = self.R_used
+        if keep is None:
+            if self.s.adapt_noise:
+                self._adapt(nu, np.diag(HPH))
+            R = self.R_used
+        else:
+            R = self.R_used[np.ix_(keep, keep)]
         S = HPH + R
-        K = np.linalg.solve(S, H @ self.P).T
-        self.z = self.z + K @ nu
-        I_KH = np.eye(NZ) - K @ H
-        self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
-        self.P = 0.5 * (self.P + self.P.T)
-        self._bound()
-
-    def _update_valid(self, meas, invalid: Collection[str]) -> None:
-        """The update with the valid channels only (none: no update); the innovation
-        statistics skip this sample (the next one starts a new difference)."""
-        keep = [i for i, c in enumerate(MEAS_CHANNELS) if c not in invalid]
-        self._nu_prev = None
-        if not keep:
-            return
-        y = np.array([getattr(meas, MEAS_CHANNELS[i]) for i in keep], float)
-        yh, H = self._meas(self.z, meas.rudder, self.env)
-        yh, H = np.array(yh).ravel()[keep], np.array(H)[keep]
-        nu = y - yh
-        R = self.R_used[np.ix_(keep, keep)]
-        S = H @ self.P @ H.T + R
         K = np.linalg.solve(S, H @ self.P).T
         self.z = self.z + K @ nu
         I_KH = np.eye(NZ) - K @ H
