@@ -549,3 +549,42 @@ def test_a_bad_fixed_value_names_the_sweep_key(tmp_path, capsys, fixed, key):
         capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")], f"{p}: key '{key}'"
     )
     assert "cases" not in line and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("ref", ["a" * 300, "x/" * 2100 + "a.toml", "a" * 300 + ".toml"])
+@pytest.mark.parametrize("key", ["model", "controllers[0].config"])
+def test_a_file_name_too_long_is_one_line(tmp_path, capsys, ref, key):
+    """A referred name the file system cannot even look up (ENAMETOOLONG) names the study key."""
+    text = PID_STUDY.format(name="s")
+    if key == "model":
+        text = text.replace("dt_s = 0.05", f'dt_s = 0.05\nmodel = "{ref}"')
+    else:
+        text = text.replace('config = "pid_paper"', f'config = "{ref}"')
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    _one_line_exit2(capsys, ["run", str(p), "--out", str(tmp_path / "o")], f"{p}: key '{key}'", "too long")
+
+
+@pytest.mark.parametrize("cmd", ["run", "sweep", "bode"])
+def test_a_command_line_file_name_too_long_is_one_line(tmp_path, capsys, cmd):
+    _one_line_exit2(capsys, [cmd, "b" * 300, "--out", str(tmp_path / "o")], "too long")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="found by the controller-file fuzz: controllers/lqi.py accepts period_s = 1e-300 (positive, <= 10 s) and "
+    "its design raises numpy LinAlgError; the controllers' owner is to bound period_s (e.g. a multiple of dt_s)",
+)
+def test_lqi_period_without_physical_sense_is_one_line(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text(
+        PID_STUDY.format(name="s").replace(
+            'name = "pid-paper"\nconfig = "pid_paper"', 'name = "lqi"\nconfig = "lqi"\nperiod_s = 1e-300'
+        )
+    )
+    try:
+        rc = main(["run", str(p), "--out", str(tmp_path / "o"), "--no-plots"])
+    except Exception as exc:  # the traceback a user would see
+        pytest.fail(f"traceback: {type(exc).__name__}: {exc}")
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "period_s" in err[0], err

@@ -86,11 +86,16 @@ def resolve_named_file(ref: str, kind: str, referrer: str | Path | None = None, 
             candidates += [base / kind / f"{ref}.toml", base.parent / kind / f"{ref}.toml"]
         candidates.append(shipped_file(kind, ref))
     for c in candidates:
-        if c.is_file():
-            return c.resolve()
-        if _is_path(ref) and c.exists():
-            what = "a folder" if c.is_dir() else "not a regular file (a device or a pipe?)"
-            raise ConfigError(referrer, key, f"'{ref}' is {what}, expected a .toml file")
+        try:
+            if c.is_file():
+                return c.resolve()
+            if _is_path(ref) and c.exists():
+                what = "a folder" if c.is_dir() else "not a regular file (a device or a pipe?)"
+                raise ConfigError(referrer, key, f"'{ref}' is {what}, expected a .toml file")
+        except (OSError, ValueError, RuntimeError) as exc:  # a name too long, a NUL, a link loop
+            shown = ref if len(ref) <= 80 else ref[:77] + "..."
+            reason = getattr(exc, "strerror", None) or str(exc)
+            raise ConfigError(referrer, key, f"'{shown}' cannot be looked up ({reason})") from None
     shipped = ", ".join(shipped_names(kind)) or "none"
     raise ConfigError(
         referrer,

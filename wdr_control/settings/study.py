@@ -485,6 +485,9 @@ def find_study(ref: str | Path | None) -> Path:
     if ref is None:
         return default_study_path()
     p = Path(ref)
-    if p.is_file():
-        return p
+    try:
+        if p.is_file():
+            return p
+    except (OSError, ValueError) as exc:  # a name too long, a NUL
+        raise ConfigError(p, None, f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
     return resolve_named_file(str(ref), "studies", None, None)

@@ -219,10 +219,13 @@ def find_sweep(ref: str | Path) -> Path:
     """A sweep given on the command line: an existing path, or a name of a sweep in
     ``studies/sweeps/`` of the working folder, then among the shipped ones."""
     p = Path(ref)
-    if p.is_file():
-        return p
-    if not str(ref).endswith(".toml") and "/" not in str(ref):
-        return _named_sweep(str(ref))
+    try:
+        if p.is_file():
+            return p
+        if not str(ref).endswith(".toml") and "/" not in str(ref):
+            return _named_sweep(str(ref))
+    except (OSError, ValueError) as exc:  # a name too long, a NUL
+        raise ConfigError(p, None, f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
     raise ConfigError(p, None, "file not found")
 
 

@@ -29,12 +29,15 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     """Parse a TOML file, turning I/O, size, encoding and syntax problems into one
     :class:`ConfigError`."""
     p = Path(path)
-    if not p.exists():
-        raise ConfigError(p, None, "file not found")
-    if p.is_dir():
-        raise ConfigError(p, None, "is a folder, expected a .toml file")
-    if not p.is_file():
-        raise ConfigError(p, None, "is not a regular file (a device or a pipe?), expected a .toml file")
+    try:
+        if not p.exists():
+            raise ConfigError(p, None, "file not found")
+        if p.is_dir():
+            raise ConfigError(p, None, "is a folder, expected a .toml file")
+        if not p.is_file():
+            raise ConfigError(p, None, "is not a regular file (a device or a pipe?), expected a .toml file")
+    except (OSError, ValueError) as exc:  # a name too long, a NUL
+        raise ConfigError(p, None, f"cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
     try:
         size = p.stat().st_size
         if size > MAX_FILE_BYTES:
