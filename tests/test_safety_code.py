@@ -136,6 +136,8 @@ def test_planted_library_is_never_loaded(tmp_path, label):
     warnings = [ln for ln in r.stderr.splitlines() if "compiling" not in ln]
     assert len(warnings) == 1, r.stderr
     assert words in warnings[0] and "privately" in warnings[0], warnings[0]
+    if label == "world-writable cache folder":
+        assert f"chmod go-w {cache}" in warnings[0], warnings[0]
     assert lib.exists() or lib.is_symlink(), "someone else's file was deleted"
 
 

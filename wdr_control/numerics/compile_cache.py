@@ -90,7 +90,9 @@ def cache_dir() -> Path:
         _warn_once(
             f"unsafe:{d}",
             f"compile cache {d} is not safe to load code from ({why}); building privately in {folder} "
-            "for this run (use a cache folder only you can write)",
+            "for this run (use a cache folder only you can write"
+            + (f", e.g. chmod go-w {d}" if "writable by" in why and str(d.resolve()) in why else "")
+            + ")",
         )
         return folder
     if _fallback_dir is None:
