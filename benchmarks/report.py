@@ -141,8 +141,13 @@ def fmt(v) -> str:
     return f"{v:.3g}" if a < 100 else f"{v:.0f}"
 
 
+def cell(text: str) -> str:
+    """Text safe inside a markdown table cell (``|`` escaped, no line breaks)."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
 def _header(c: dict) -> str:
-    return f"{c['label']} ({c['unit']})" if c.get("unit") else c["label"]
+    return cell(f"{c['label']} ({c['unit']})" if c.get("unit") else c["label"])
 
 
 def render_table(table: dict) -> list[str]:
@@ -153,7 +158,7 @@ def render_table(table: dict) -> list[str]:
     lines.append("| " + " | ".join(_header(c) for c in cols) + " |")
     lines.append("|" + "---|" * len(cols))
     for row in table["rows"]:
-        lines.append("| " + " | ".join(fmt(row.get(c["key"])) for c in cols) + " |")
+        lines.append("| " + " | ".join(cell(fmt(row.get(c["key"]))) for c in cols) + " |")
     return lines + [""]
 
 
@@ -162,7 +167,8 @@ def render_figures(figures: list[dict]) -> list[str]:
         return []
     lines = ["| figure | value | unit | target |", "|---|---|---|---|"]
     for f in figures:
-        lines.append(f"| {f['name']} | {fmt(f.get('value'))} | {f.get('unit', '')} | {f.get('target', '')} |")
+        cells = (f["name"], fmt(f.get("value")), f.get("unit", ""), f.get("target", ""))
+        lines.append("| " + " | ".join(cell(c) for c in cells) + " |")
     return lines + [""]
 
 

@@ -38,11 +38,17 @@ measurement noise in use is the filter's own estimate from its innovations (at l
 assumed, at most ``max_noise_ratio`` times it): a noisier compass, gyro or GPS than assumed,
 or the wave-frequency motion the averaged model does not predict, is then filtered instead of
 steered.
+
+A sample some of whose sensors the controller found invalid (not finite, out of range: the
+controller's :class:`~wdr_control.controllers.sensor_gate.SensorGate`) is passed with those
+channels named (``invalid``, :data:`MEAS_CHANNELS`): the update uses the valid channels only
+(none valid: predict only), and the noise statistics skip that sample.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import casadi as ca
@@ -59,6 +65,8 @@ IB = slice(12, 14)  # yaw-acceleration biases (float, glider) in z
 IM = 14  # share of the current acting on the glider (0..1) in z
 IK = 15  # rudder-effectiveness error k in z: the model sees (1 + k) times the rudder
 IJ = 16  # float yaw-response error j in z: r_F_dot is (1 + j) times the model's
+#: the Measurement fields of the update's channels, in the order of ``y``
+MEAS_CHANNELS = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
 
 
 def _inputs(z, env):
@@ -226,9 +234,11 @@ class CurrentEKF:
         )
         return q
 
-    def reset(self, meas, keep_noise: bool = False) -> None:
+    def reset(self, meas, keep_noise: bool = False, invalid: Collection[str] = ()) -> None:
         """Initialise from the first measurement alone (headings, yaw rates, GPS speed);
-        ``keep_noise`` keeps the innovation statistics (a restart within a run)."""
+        ``keep_noise`` keeps the innovation statistics (a restart within a run); ``invalid``:
+        the channels of ``meas`` not to update from (their values are the controller's
+        substitutes)."""
         if not keep_noise:
             self.R_used = self.R.copy()
             self._nu_prev = None
@@ -262,7 +272,7 @@ class CurrentEKF:
         )
         self.P = np.diag(p0**2)
         self._delta_prev = meas.rudder
-        self._update(meas)
+        self._update(meas, invalid)
 
     def scale_disturbance_walks(self, scale: float) -> None:
         """Random walks of the disturbance states (current, yaw biases, m, k, j) at ``scale``
@@ -286,15 +296,28 @@ class CurrentEKF:
             self.P[:, i] = 0.0
             self.P[i, i] = std**2
 
-    def _update(self, meas) -> None:
+    def _update(self, meas, invalid: Collection[str] = ()) -> None:
+        """Measurement update with every channel, or with the valid ones only when ``invalid``
+        names some (none valid: no update); the innovation statistics skip such a sample (the
+        next one starts a new difference)."""
         y = np.array([meas.psi_float, meas.psi_glider, meas.r_float, meas.r_glider, meas.float_vn, meas.float_ve])
+        keep = [i for i, c in enumerate(MEAS_CHANNELS) if c not in invalid] if invalid else None
+        if keep is not None:
+            self._nu_prev = None
+            if not keep:
+                return
         yh, H = self._meas(self.z, meas.rudder, self.env)
         yh, H = np.array(yh).ravel(), np.array(H)
+        if keep is not None:
+            y, yh, H = y[keep], yh[keep], H[keep]
         nu = y - yh
         HPH = H @ self.P @ H.T
-        if self.s.adapt_noise:
-            self._adapt(nu, np.diag(HPH))
-        R = self.R_used
+        if keep is None:
+            if self.s.adapt_noise:
+                self._adapt(nu, np.diag(HPH))
+            R = self.R_used
+        else:
+            R = self.R_used[np.ix_(keep, keep)]
         S = HPH + R
         K = np.linalg.solve(S, H @ self.P).T
         self.z = self.z + K @ nu
@@ -331,18 +354,18 @@ class CurrentEKF:
         self.z[IK] = min(s.max_rudder_gain_error, max(-s.max_rudder_gain_error, self.z[IK]))
         self.z[IJ] = min(s.max_float_yaw_error, max(-s.max_float_yaw_error, self.z[IJ]))
 
-    def step(self, meas, cmd_prev: float) -> Estimate:
-        """Predict from the previous sample with the command sent then, update with ``meas``.
-        A non-finite prediction or update restarts the filter from ``meas`` (keeping the
-        disturbance estimates)."""
+    def step(self, meas, cmd_prev: float, invalid: Collection[str] = ()) -> Estimate:
+        """Predict from the previous sample with the command sent then, update with ``meas``
+        (but for its ``invalid`` channels, :data:`MEAS_CHANNELS`).  A non-finite prediction or
+        update restarts the filter from ``meas`` (keeping the disturbance estimates)."""
         z_old, P_old = self.z.copy(), self.P.copy()
         zn, F = self._predict(self.z, self._delta_prev, cmd_prev, self.env)
         F = np.array(F)
         self.z, self.P = np.array(zn).ravel(), F @ self.P @ F.T + self._Qd
         if np.isfinite(self.z).all() and np.isfinite(self.P).all():
-            self._update(meas)
+            self._update(meas, invalid)
         if not (np.isfinite(self.z).all() and np.isfinite(self.P).all()):
-            self.reset(meas, keep_noise=True)
+            self.reset(meas, keep_noise=True, invalid=invalid)
             self.z[10:] = z_old[10:] if np.isfinite(z_old[10:]).all() else 0.0
             self.P[10:, 10:] = P_old[10:, 10:] if np.isfinite(P_old).all() else self.P[10:, 10:]
         self._delta_prev = meas.rudder
@@ -361,7 +384,7 @@ class OracleEstimator:
     def __init__(self, *args, **kwargs):
         self._est = None
 
-    def reset(self, meas) -> None:
+    def reset(self, meas, invalid: Collection[str] = ()) -> None:
         self._est = self._from(meas)
 
     @staticmethod
@@ -373,13 +396,7 @@ class OracleEstimator:
             reduce_state(meas.x_true), Disturbances(c, np.zeros(2), float(env[ENV_IX["current_on_glider"]]))
         )
 
-    def reset_model_errors(self) -> None:
-        """Nothing to reset: the oracle has no model-error states."""
-
-    def scale_disturbance_walks(self, scale: float) -> None:
-        """Nothing to scale: the oracle has no random walks."""
-
-    def step(self, meas, cmd_prev: float) -> Estimate:
+    def step(self, meas, cmd_prev: float, invalid: Collection[str] = ()) -> Estimate:
         self._est = self._from(meas)
         return self._est
 

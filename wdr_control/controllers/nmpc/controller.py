@@ -32,6 +32,7 @@ from ...numerics import compile_cache
 from ...settings.toml_reader import TableReader
 from ..base import ControlContext, Controller, Measurement, Setpoint
 from ..lqi import LQI
+from ..sensor_gate import SensorGate
 from .condensed import CondensedRTI
 from .planner import STATE_ENVELOPE, Planner, PlanStatus
 from .problem import CostWeights, RudderLimits
@@ -130,6 +131,9 @@ class NMPC(Controller):
         self.backup: SafeController = SAFE_CONTROLLERS[self.safe_kind](
             f"{name}-safe", {"period_s": self.period_s, "target": self.target}, context
         )
+        #: every sensor checked: an invalid channel is held at its last valid sample and the
+        #: EKF does not update from it (counted as a sensor fault)
+        self.sensor_gate = SensorGate.for_context(context)
         self.planner = Planner(
             ms, qp, self.initial_iterations, self.sqp_iterations, self.limit_tol, self.backup.feedback
         )
@@ -249,6 +253,7 @@ class NMPC(Controller):
         if self.substeps != self._setup_substeps:  # a run that raised them: back to the set-up count
             self._use_prediction(self._setup_substeps)
         self.backup.reset()
+        self.sensor_gate.reset()
 
     def setpoints(self, way, psi: float, t_s: float, setpoint: Setpoint | None) -> np.ndarray:
         """The horizon's set points (rad) from the estimated heading ``psi`` (rad) at ``t_s``:
@@ -260,8 +265,9 @@ class NMPC(Controller):
 
     def step(self, meas: Measurement, setpoint: Setpoint | None) -> float:
         """One sample, in the supervisor's order (:mod:`.supervisor`); the rudder (rad)."""
-        est = self._estimate(meas)
-        safe_cmd = self.backup.step(meas, setpoint)
+        raw, checked = meas, self.sensor_gate.check(meas)  # invalid channels: their last valid samples
+        meas, est = checked.meas, self._estimate(checked.meas, checked.invalid)
+        safe_cmd = self.backup.step(raw, setpoint)  # the safe controller checks the samples itself
         target = float(setpoint.at(meas.t_s)) if setpoint is not None else math.nan
         self.rules.prepare(self.estimator, est, target, float(est.xr[self.i_psi]), meas.t_s, self.k, self._first)
         t0 = time.perf_counter()
@@ -283,11 +289,12 @@ class NMPC(Controller):
         """The plan's first rudder (rad), within the angle limit."""
         return float(np.clip(self.ms.rudder_plan(w)[0], -self.P.rudder_max, self.P.rudder_max))
 
-    def _estimate(self, meas: Measurement):
-        """The estimator started from the first measurement, then updated with each."""
+    def _estimate(self, meas: Measurement, invalid):
+        """The estimator started from the first measurement, then updated with each (not
+        with the ``invalid`` channels)."""
         if not self._first:
-            return self.estimator.step(meas, self.cmd_prev)
-        self.estimator.reset(meas)
+            return self.estimator.step(meas, self.cmd_prev, invalid)
+        self.estimator.reset(meas, invalid=invalid)
         return self.estimator.estimate()
 
     def _sent(self, meas: Measurement, cmd: float, est, solve_ms: float, safe: bool, detour: bool) -> float:
