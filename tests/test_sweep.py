@@ -1,7 +1,7 @@
 """Robustness sweeps: engines agree, resume, reproducers, plant mismatch, bad keys, flat memory.
 
 A small sweep (4 scenarios of 60 s, PID and LQI) keeps this file fast; the shipped
-robustness sweep is measured in docs/sweep.md, not here.
+robustness sweep is measured in docs/experiments/ (dated records), not here.
 """
 
 import csv

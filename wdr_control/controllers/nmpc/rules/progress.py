@@ -6,7 +6,7 @@ two checks in a row, the model has the rudder's effect wrong.
 Problem: an EKF that explains a model error with the wrong states can turn the model's rudder
 round (seed-13 scenario 8 of the robustness sweep).  Mechanism: the verdict resets the
 estimator's model-error states to their priors and the plan starts cold.  Cost: one 20-s
-roll-out every 5 s.  Test: ``tests/test_progress_check.py``, ``tests/test_nmpc_rules.py``.
+roll-out every 5 s.  Test: ``tests/test_progress_check.py``, ``tests/test_nmpc_triggers.py``.
 """
 
 from __future__ import annotations
