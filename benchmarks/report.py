@@ -109,12 +109,16 @@ def write_result(
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{name}.json"
-    path.write_text(json.dumps(data, indent=2, allow_nan=False, default=_plain) + "\n", encoding="utf-8")
+    path.write_text(json.dumps(_plain(data), indent=2, allow_nan=False) + "\n", encoding="utf-8")
     return path
 
 
 def _plain(x):
-    """numpy scalars as Python numbers (NaN as null)."""
+    """``x`` with numpy scalars as Python numbers and NaN or infinity as null (valid JSON)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
     v = x.item() if hasattr(x, "item") else x
     if isinstance(v, float) and not math.isfinite(v):
         return None
