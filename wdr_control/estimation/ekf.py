@@ -56,15 +56,18 @@ import numpy as np
 
 from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
+from .augmented_state import Z
 from .disturbances import Disturbances, model_inputs
 from .prediction import RIX, PredictionModel, reduce_state
 
-NZ = 17
-IC = slice(10, 12)  # current (north, east) in z
-IB = slice(12, 14)  # yaw-acceleration biases (float, glider) in z
-IM = 14  # share of the current acting on the glider (0..1) in z
-IK = 15  # rudder-effectiveness error k in z: the model sees (1 + k) times the rudder
-IJ = 16  # float yaw-response error j in z: r_F_dot is (1 + j) times the model's
+NZ = Z.size
+IX = Z.xr  # the reduced state in z
+ID = slice(IX.stop, Z.size)  # the disturbance blocks in z
+IC = Z.current  # current (north, east) in z
+IB = Z.yaw_bias  # yaw-acceleration biases (float, glider) in z
+IM = Z.index("current_share")  # share of the current acting on the glider (0..1) in z
+IK = Z.index("rudder_gain_error")  # k: the model sees (1 + k) times the rudder
+IJ = Z.index("float_yaw_error")  # j: r_F_dot is (1 + j) times the model's
 #: the Measurement fields of the update's channels, in the order of ``y``
 MEAS_CHANNELS = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
 
@@ -173,8 +176,8 @@ class CurrentEKF:
         h = self.Ts / substeps
         zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
         q = _inputs(zs, es)
-        xs1, ds1 = pred.step_actuator(zs[:10], ds, cs, q.current, h, 1, q.env, q.yaw_bias, q.gain, q.float_yaw_gain)
-        sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[10:]), ds1])
+        xs1, ds1 = pred.step_actuator(zs[IX], ds, cs, q.current, h, 1, q.env, q.yaw_bias, q.gain, q.float_yaw_gain)
+        sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[ID]), ds1])
         z = ca.MX.sym("z", NZ)
         d = ca.MX.sym("delta")
         cmd = ca.MX.sym("cmd")
@@ -186,7 +189,7 @@ class CurrentEKF:
         fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
         zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
         qh = _inputs(zh, eh)
-        y = pred.h(zh[:10], dh, qh.current, qh.env)
+        y = pred.h(zh[IX], dh, qh.current, qh.env)
         H = ca.jacobian(y, zh)
         hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
@@ -210,29 +213,8 @@ class CurrentEKF:
         self._delta_prev = 0.0
 
     def _q(self) -> np.ndarray:
-        s = self.s
-        q = np.array(
-            [
-                s.q_attitude,
-                s.q_attitude,
-                s.q_heading,
-                s.q_heading,
-                s.q_velocity,
-                s.q_velocity,
-                s.q_rate,
-                s.q_rate,
-                s.q_rate,
-                s.q_rate,
-                s.q_current,
-                s.q_current,
-                s.q_yaw_bias,
-                s.q_yaw_bias,
-                s.q_current_share,
-                s.q_rudder_gain,
-                s.q_float_yaw,
-            ]
-        )
-        return q
+        """Random-walk intensities of every entry of z (per sqrt(s)), from the blocks."""
+        return np.array(Z.per_entry(self.s, "walk"))
 
     def reset(self, meas, keep_noise: bool = False, invalid: Collection[str] = ()) -> None:
         """Initialise from the first measurement alone (headings, yaw rates, GPS speed);
@@ -249,27 +231,7 @@ class CurrentEKF:
         z[RIX["u"]] = math.hypot(meas.float_vn, meas.float_ve)
         z[IM] = self.pred.current_on_glider
         self.z = z
-        p0 = np.array(
-            [
-                0.02,
-                0.05,
-                0.01,
-                0.01,
-                0.05,
-                0.05,
-                0.01,
-                0.01,
-                0.01,
-                0.01,
-                self.s.initial_current_std,
-                self.s.initial_current_std,
-                self.s.initial_yaw_bias_std,
-                self.s.initial_yaw_bias_std,
-                self.s.initial_current_share_std,
-                self.s.initial_rudder_gain_std,
-                self.s.initial_float_yaw_std,
-            ]
-        )
+        p0 = np.array(Z.per_entry(self.s, "initial"))  # initial standard deviations, from the blocks
         self.P = np.diag(p0**2)
         self._delta_prev = meas.rudder
         self._update(meas, invalid)
@@ -278,7 +240,7 @@ class CurrentEKF:
         """Random walks of the disturbance states (current, yaw biases, m, k, j) at ``scale``
         times their settings' intensity (1: as set)."""
         self._Qd = self._Qd_full.copy()
-        self._Qd[IC.start :, IC.start :] *= scale**2  # the current and every state after it
+        self._Qd[IC.start :, IC.start :] *= scale**2  # the disturbance blocks: the current and all after it
 
     def reset_model_errors(self) -> None:
         """Put the model-error states (the current's share on the glider ``m``, the rudder
@@ -366,15 +328,15 @@ class CurrentEKF:
             self._update(meas, invalid)
         if not (np.isfinite(self.z).all() and np.isfinite(self.P).all()):
             self.reset(meas, keep_noise=True, invalid=invalid)
-            self.z[10:] = z_old[10:] if np.isfinite(z_old[10:]).all() else 0.0
-            self.P[10:, 10:] = P_old[10:, 10:] if np.isfinite(P_old).all() else self.P[10:, 10:]
+            self.z[ID] = z_old[ID] if np.isfinite(z_old[ID]).all() else 0.0
+            self.P[ID, ID] = P_old[ID, ID] if np.isfinite(P_old).all() else self.P[ID, ID]
         self._delta_prev = meas.rudder
         return self.estimate()
 
     def estimate(self) -> Estimate:
         z = self.z
         return Estimate(
-            z[:10].copy(), Disturbances(z[IC].copy(), z[IB].copy(), float(z[IM]), float(z[IK]), float(z[IJ]))
+            z[IX].copy(), Disturbances(z[IC].copy(), z[IB].copy(), float(z[IM]), float(z[IK]), float(z[IJ]))
         )
 
 

@@ -26,7 +26,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ...estimation import RIX, EKFSettings, PredictionModel, make_estimator
+from ...estimation import RIX, PredictionModel, make_estimator
 from ...estimation.stiffness import fastest_mode_along
 from ...numerics import compile_cache
 from ...settings.toml_reader import TableReader
@@ -34,6 +34,7 @@ from ..base import ControlContext, Controller, Measurement, Setpoint
 from ..lqi import LQI
 from ..sensor_gate import SensorGate
 from .condensed import CondensedRTI
+from .ekf_settings import read_ekf_settings
 from .planner import STATE_ENVELOPE, Planner, PlanStatus
 from .problem import CostWeights, RudderLimits
 from .rules.deadline import DeadlineMonitor, DeadlineSettings
@@ -183,7 +184,7 @@ class NMPC(Controller):
         self.turn_settings = TurnSettings.read(r)
         self.progress_settings = ProgressSettings.read(r)
         self.holding_settings = HoldingSettings.read(r)
-        self.ekf = _ekf_settings(r)
+        self.ekf = read_ekf_settings(r)
         r.finish(allowed_extra=_IGNORED_KEYS)
         if self.period_s * self.N < 30.0 - 1e-9:
             warnings.warn(
@@ -368,20 +369,6 @@ class NMPC(Controller):
                 f"and reset the EKF's model errors {len(times)} x (at t = {', '.join(f'{t:.0f}' for t in times)} s)"
             )
         return out
-
-
-def _ekf_settings(r: TableReader) -> EKFSettings:
-    """The ``[ekf]`` table (docs/nmpc.md, estimator)."""
-    ekf = EKFSettings()
-    er = r.table("ekf")
-    if er is not None:
-        for key, default in vars(EKFSettings()).items():
-            if isinstance(default, bool):
-                setattr(ekf, key, er.boolean(key, default))
-            else:
-                setattr(ekf, key, er.number(key, default, nonnegative=True))
-        er.finish()
-    return ekf
 
 
 def _estimate_log(est) -> dict[str, float]:
