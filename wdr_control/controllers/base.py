@@ -39,7 +39,16 @@ from ..plant.sensors import Measurement
 from ..settings.study import Sensors, Setpoint
 from .sensor_gate import SensorGate
 
-__all__ = ["Controller", "ControlContext", "Measurement", "Setpoint", "wrap_pi"]
+__all__ = ["Controller", "ControlContext", "Measurement", "Setpoint", "StatField", "wrap_pi"]
+
+
+@dataclass(frozen=True)
+class StatField:
+    """One key of :meth:`Controller.stats`; ``machine``: it measures the machine (a time), so
+    results are compared without it."""
+
+    name: str
+    machine: bool = False
 
 
 @dataclass
@@ -86,8 +95,14 @@ class Controller:
         raise NotImplementedError
 
     def stats(self) -> dict | None:
-        """Solver statistics {median_ms, p95_ms, max_ms, solves, failures} or None."""
+        """Run statistics (``SimResult.solver``; keys: :meth:`stats_fields`) or None."""
         return None
+
+    @classmethod
+    def stats_fields(cls) -> tuple[StatField, ...]:
+        """The keys :meth:`stats` returns, each marked when it measures the machine (timing),
+        not the controller: a sweep writes one column per key (none by default)."""
+        return ()
 
     def log(self) -> dict[str, float]:
         """Extra per-sample values to record (e.g. estimated current), SI units."""

@@ -19,3 +19,15 @@ def load_class(spec: str) -> type:
     if not mod or not cls:
         raise ValueError(f"expected 'module:Class', got {spec!r}")
     return getattr(importlib.import_module(mod), cls)
+
+
+def stats_fields() -> tuple:
+    """The run statistics of every registered controller type (:meth:`Controller.stats_fields`),
+    each once, in the order the types and their records give them."""
+    out, seen = [], set()
+    for spec in CONTROLLER_TYPES.values():
+        for f in load_class(spec).stats_fields():
+            if f.name not in seen:
+                seen.add(f.name)
+                out.append(f)
+    return tuple(out)

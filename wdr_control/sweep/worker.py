@@ -11,6 +11,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
+from ..controllers.registry import stats_fields
 from ..errors import SimulationError
 from ..metrics import judge, result_lost_control, result_metrics
 from ..numerics import compile_cache
@@ -20,20 +21,10 @@ from ..simulation import make_controller, simulate
 
 BODY_METRICS = ("iae_deg_s", "settling_time_s", "overshoot_deg", "steady_error_deg", "oscillation_pp_deg")
 RUDDER_METRICS = ("max_abs_deg", "max_rate_deg_s", "travel_deg")
-SOLVER_STATS = (
-    "median_ms",
-    "p95_ms",
-    "max_ms",
-    "solves",
-    "failures",
-    "build_s",
-    "setup_s",
-    "safe_controller_samples",
-    "turn_switches",
-    "detours",
-    "model_resets",
-    "substeps",
-)
+#: every registered controller's run statistics (Controller.stats_fields): a new statistic
+#: is a new column without a change here
+_STATS = stats_fields()
+SOLVER_STATS = tuple(f.name for f in _STATS)
 #: the metrics.json entry flattened: one column each (missing: empty)
 METRIC_COLUMNS = (
     ("target", "preview_s")
@@ -43,7 +34,7 @@ METRIC_COLUMNS = (
     + ("sensor_faults", "wall_s")
 )
 #: columns that measure the machine, not the controller (left out when results are compared)
-TIMING_COLUMNS = ("wall_s", "solver.median_ms", "solver.p95_ms", "solver.max_ms", "solver.build_s", "solver.setup_s")
+TIMING_COLUMNS = ("wall_s",) + tuple(f"solver.{f.name}" for f in _STATS if f.machine)
 CRITERIA_COLUMNS = tuple(f"ok.{c}" for c in Criteria.NAMES)
 #: columns about the machine: fresh C builds during the scenario, worker process id
 MACHINE_COLUMNS = TIMING_COLUMNS + ("builds", "worker")

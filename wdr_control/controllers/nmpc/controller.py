@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, fields
 from typing import Protocol
 
 import numpy as np
@@ -30,7 +30,7 @@ from ...estimation import RIX, PredictionModel, make_estimator
 from ...estimation.stiffness import fastest_mode_along
 from ...numerics import compile_cache
 from ...settings.toml_reader import TableReader
-from ..base import ControlContext, Controller, Measurement, Setpoint
+from ..base import ControlContext, Controller, Measurement, Setpoint, StatField
 from ..lqi import LQI
 from ..sensor_gate import SensorGate
 from .condensed import CondensedRTI
@@ -68,25 +68,30 @@ class SafeController(Protocol):
     def feedback(self, x_named: dict[str, float], ref: float) -> float: ...
 
 
+def _machine():
+    return field(metadata={"machine": True})
+
+
 @dataclass
 class NMPCStats:
-    """The NMPC's run statistics (``SimResult.solver``; the sweep writes each as a column)."""
+    """The NMPC's run statistics (``SimResult.solver``; the sweep writes each as a column;
+    the timings measure the machine, ``_machine()``)."""
 
-    median_ms: float
-    p95_ms: float
-    p99_ms: float
-    max_ms: float
-    solves: int
-    failures: int
-    cold_restarts: int
-    turn_switches: int
-    detours: int
-    model_resets: int
-    substeps: int
-    safe_controller_samples: int
-    deadline_misses: int
-    build_s: float
-    setup_s: float
+    median_ms: float = _machine()
+    p95_ms: float = _machine()
+    p99_ms: float = _machine()
+    max_ms: float = _machine()
+    solves: int = field()
+    failures: int = field()
+    cold_restarts: int = field()
+    turn_switches: int = field()
+    detours: int = field()
+    model_resets: int = field()
+    substeps: int = field()
+    safe_controller_samples: int = field()
+    deadline_misses: int = field()
+    build_s: float = _machine()
+    setup_s: float = _machine()
 
 
 class NMPC(Controller):
@@ -340,6 +345,10 @@ class NMPC(Controller):
                 setup_s=float(self.setup_s),
             )
         )
+
+    @classmethod
+    def stats_fields(cls) -> tuple[StatField, ...]:
+        return tuple(StatField(f.name, f.metadata.get("machine", False)) for f in fields(NMPCStats))
 
     def log(self) -> dict[str, float]:
         return dict(self._log)
