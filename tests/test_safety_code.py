@@ -572,16 +572,21 @@ def test_a_command_line_file_name_too_long_is_one_line(tmp_path, capsys, cmd):
     _one_line_exit2(capsys, [cmd, "b" * 300, "--out", str(tmp_path / "o")], "too long")
 
 
+LQI_BAD = ["period_s = 1e-300", "q_heading = 1e308", "process_std_deg = 1e308", "meas_heading_std_deg = 1e308"]
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="found by the controller-file fuzz: controllers/lqi.py accepts period_s = 1e-300 (positive, <= 10 s) and "
-    "its design raises numpy LinAlgError; the controllers' owner is to bound period_s (e.g. a multiple of dt_s)",
+    reason="found by the controller-file fuzz (benchmarks/fuzz_hostile.py): controllers/lqi.py accepts these "
+    "(positive numbers) and its design raises numpy LinAlgError / OverflowError; left to the controllers' owner "
+    "(bounds on period_s, the LQ weights and the filter's noise)",
 )
-def test_lqi_period_without_physical_sense_is_one_line(tmp_path, capsys):
+@pytest.mark.parametrize("setting", LQI_BAD)
+def test_lqi_settings_without_physical_sense_are_one_line(tmp_path, capsys, setting):
     p = tmp_path / "s.toml"
     p.write_text(
         PID_STUDY.format(name="s").replace(
-            'name = "pid-paper"\nconfig = "pid_paper"', 'name = "lqi"\nconfig = "lqi"\nperiod_s = 1e-300'
+            'name = "pid-paper"\nconfig = "pid_paper"', f'name = "lqi"\nconfig = "lqi"\n{setting}'
         )
     )
     try:
@@ -589,4 +594,12 @@ def test_lqi_period_without_physical_sense_is_one_line(tmp_path, capsys):
     except Exception as exc:  # the traceback a user would see
         pytest.fail(f"traceback: {type(exc).__name__}: {exc}")
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "period_s" in err[0], err
+    assert rc == 2 and len(err) == 1 and setting.split(" =")[0] in err[0], err
+
+
+@pytest.mark.parametrize("name", ["\\u0000", "a\\u0007b", ".hidden", "a/b", "x" * 230])
+def test_sweep_names_that_cannot_name_a_folder_are_refused(tmp_path, capsys, name):
+    (tmp_path / "base.toml").write_text(PID_STUDY.format(name="base"))
+    p = tmp_path / "sw.toml"
+    p.write_text(f'name = "{name}"\nbase = "base.toml"\n[vary]\n"waves.length_m" = [8.0]\n')
+    _one_line_exit2(capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")], f"{p}: key 'name'")

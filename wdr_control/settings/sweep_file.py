@@ -18,8 +18,11 @@ from ..errors import ConfigError
 from .locate import resolve_named_file, shipped_dir
 from .study import MAX_SEED, Criteria, load_study, read_criteria, study_from_data
 from .study import refuse_plugins as refuse_in_study
-from .toml_reader import TableReader, read_toml
+from .toml_reader import MAX_NAME_BYTES, TableReader, check_name, read_toml
 
+#: Longest sweep name (bytes): its scenarios are named ``<name>-<index>``, its seeded variants
+#: ``<name>-seed<N>``, and each must stay a valid file name.
+MAX_SWEEP_NAME_BYTES = MAX_NAME_BYTES - 40
 #: distribution kinds of a ``[vary]`` table entry
 DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
 #: top-level study keys and tables a sweep may vary
@@ -129,9 +132,11 @@ def load_sweep(path: str | Path) -> SweepSpec:
     path = Path(path)
     data = read_toml(path)
     top = TableReader(data, path)
-    name = top.string("name", path.stem)
-    if any(c in name for c in "/\\") or name.startswith(".") or not name.strip():
-        raise top.error("name", f"{name!r} must be a plain name (it names the results folder)")
+    name = check_name(top.raw("name", path.stem), path, "name")  # it names the results folder
+    if len(name.encode()) > MAX_SWEEP_NAME_BYTES:
+        raise top.error(
+            "name", f"name is {len(name.encode())} bytes; at most {MAX_SWEEP_NAME_BYTES} (scenarios add '-<index>')"
+        )
     base_ref = top.string("base", required=True)
     base_path = resolve_named_file(base_ref, "studies", path, "base")
     ctl = top.raw("controllers")
