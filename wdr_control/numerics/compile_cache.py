@@ -252,13 +252,13 @@ def compile_function(fn: ca.Function, *, opt: str = "-O2") -> ca.Function:
     casadi.Function
         The compiled function (``casadi.external``), same inputs and outputs as ``fn``.
     """
+    global _build_failed
     cc = compiler()
     if os.environ.get("WDR_CONTROL_NO_COMPILE"):
         return fn
     if cc is None:
         _warn_once("nocc", "no C compiler found; using the CasADi virtual machine (slower)")
         return fn
-    global _build_failed
     name = fn.name()
     lib = cache_dir() / artefact_name(fn, opt)
     try:
