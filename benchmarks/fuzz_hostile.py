@@ -30,7 +30,8 @@ from tests.test_hostile_property import CHECKS, HANG_S, HangError, run_one, stra
 def fuzz(kind: str, n: int, rng_seed: int | None) -> dict:
     """``n`` hostile files of one kind; counts by outcome and the first few failures."""
     counts: Counter = Counter()
-    failures: list[str] = []
+    failures: list[str] = []  # one example of each kind of failure
+    groups: Counter = Counter()  # failures by exception and the line that raised it
     slowest = [0.0]
 
     @settings(
@@ -52,15 +53,24 @@ def fuzz(kind: str, n: int, rng_seed: int | None) -> dict:
             if isinstance(exc, KeyboardInterrupt):
                 raise
             counts["failure"] += 1
-            if len(failures) < 5:
-                failures.append(f"{type(exc).__name__}: {exc}\n{data[:300]!r}\n{traceback.format_exc(limit=3)}")
+            frame = traceback.extract_tb(exc.__traceback__)[-1]
+            where = f"{type(exc).__name__} at {Path(frame.filename).name}:{frame.lineno}"
+            if where not in groups:
+                failures.append(f"{where}: {exc}\n    {data[:400]!r}")
+            groups[where] += 1
         slowest[0] = max(slowest[0], time.perf_counter() - t0)
 
     if rng_seed is not None:
         one = seed(rng_seed)(one)
     t0 = time.perf_counter()
     one()
-    return {"counts": counts, "failures": failures, "slowest_s": slowest[0], "wall_s": time.perf_counter() - t0}
+    return {
+        "counts": counts,
+        "failures": failures,
+        "groups": groups,
+        "slowest_s": slowest[0],
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,8 +102,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['slowest_s']:>10.2f} {r['wall_s']:>7.1f}",
             flush=True,
         )
-        for f in r["failures"]:
-            print(f"  {kind} FAILURE {f}", file=sys.stderr)
+        for k, f in zip(r["groups"].values(), r["failures"]):
+            print(f"  {k} x {f}")
     n = sum(total.values())
     print(
         f"{'all':<11} {n:>6} {total['accepted']:>9} {total['refused']:>8} {total['failure']:>9} {total['hang']:>6}"

@@ -572,7 +572,13 @@ def test_a_command_line_file_name_too_long_is_one_line(tmp_path, capsys, cmd):
     _one_line_exit2(capsys, [cmd, "b" * 300, "--out", str(tmp_path / "o")], "too long")
 
 
-LQI_BAD = ["period_s = 1e-300", "q_heading = 1e308", "process_std_deg = 1e308", "meas_heading_std_deg = 1e308"]
+LQI_BAD = [
+    "period_s = 1e-300",
+    "q_heading = 1e308",
+    "process_std_deg = 1e308",
+    "meas_heading_std_deg = 1e308",
+    "q_difference = 1180591620717411303424",
+]
 
 
 @pytest.mark.xfail(
