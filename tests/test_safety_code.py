@@ -609,3 +609,17 @@ def test_sweep_names_that_cannot_name_a_folder_are_refused(tmp_path, capsys, nam
     p = tmp_path / "sw.toml"
     p.write_text(f'name = "{name}"\nbase = "base.toml"\n[vary]\n"waves.length_m" = [8.0]\n')
     _one_line_exit2(capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")], f"{p}: key 'name'")
+
+
+def test_no_temporary_folder_for_the_cache_either(fresh_cache, tmp_path, capsys, monkeypatch):
+    """Full disk everywhere: the cache folder cannot be written and no temporary cache can be
+    made (mkdtemp fails): one warning, the CasADi virtual machine, no traceback."""
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a file, not a folder")
+    monkeypatch.setenv("WDR_CONTROL_CACHE", str(blocker / "cache"))
+    monkeypatch.setattr(compile_cache, "_fallback_dir", None)
+    monkeypatch.setattr(compile_cache.tempfile, "mkdtemp", _enospc)
+    f = compile_cache.compile_function(_tiny("wdr_test_no_tmp"))
+    assert float(f(0.0)) == 7.0 and f.class_name() != "External"
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "not writable" not in ln]
+    assert len(err) == 1 and "No space left on device" in err[0] and "virtual machine" in err[0], err

@@ -260,8 +260,9 @@ def compile_function(fn: ca.Function, *, opt: str = "-O2") -> ca.Function:
         _warn_once("nocc", "no C compiler found; using the CasADi virtual machine (slower)")
         return fn
     name = fn.name()
-    lib = cache_dir() / artefact_name(fn, opt)
+    lib = Path(tempfile.gettempdir()) / artefact_name(fn, opt)  # named in a warning if no cache can be made
     try:
+        lib = cache_dir() / lib.name
         why = _refused(lib)
         if why is None:
             try:
