@@ -581,12 +581,6 @@ LQI_BAD = [
 ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="found by the controller-file fuzz (benchmarks/fuzz_hostile.py): controllers/lqi.py accepts these "
-    "(positive numbers) and its design raises numpy LinAlgError / OverflowError; left to the controllers' owner "
-    "(bounds on period_s, the LQ weights and the filter's noise)",
-)
 @pytest.mark.parametrize("setting", LQI_BAD)
 def test_lqi_settings_without_physical_sense_are_one_line(tmp_path, capsys, setting):
     p = tmp_path / "s.toml"

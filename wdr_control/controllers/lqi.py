@@ -37,6 +37,7 @@ import math
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..linear.loops import loop_margins
 from ..linear.trim import trim
 from ..settings.toml_reader import TableReader
@@ -51,24 +52,31 @@ class LQI(Controller):
     def __init__(self, name: str, settings: dict, context: ControlContext):
         super().__init__(name, settings, context)
         r = TableReader(settings, context.source)
-        self.period_s = r.number("period_s", 0.5, positive=True, max=10.0, unit="s")
+        self.period_s = r.number("period_s", 0.5, min=1e-3, max=10.0, unit="s")
         default_target = context.setpoint.target if context.setpoint else "float"
         self.target = r.string("target", default_target, choices=("float", "glider"))
+        # weights within 12 decades of each other, standard deviations of a physical size: the
+        # Riccati equations of the design stay solvable in double precision
         w = LQIWeights(
-            q_heading=r.number("q_heading", 1.0, nonnegative=True, unit="1/rad^2"),
-            q_difference=r.number("q_difference", 0.0, nonnegative=True, unit="1/rad^2"),
-            q_rate=r.number("q_rate", 1.0, nonnegative=True, unit="s^2/rad^2"),
-            q_integral=r.number("q_integral", 0.01, positive=True, unit="1/(rad s)^2"),
-            r_rudder=r.number("r_rudder", 1.0, positive=True, unit="1/rad^2"),
-            meas_heading_std_rad=math.radians(r.number("meas_heading_std_deg", 0.5, positive=True, unit="deg")),
-            meas_rate_std_rads=math.radians(r.number("meas_rate_std_deg_s", 0.3, positive=True, unit="deg/s")),
-            process_std=math.radians(r.number("process_std_deg", 0.5, positive=True, unit="deg")),
+            q_heading=r.number("q_heading", 1.0, min=0.0, max=1e6, unit="1/rad^2"),
+            q_difference=r.number("q_difference", 0.0, min=0.0, max=1e6, unit="1/rad^2"),
+            q_rate=r.number("q_rate", 1.0, min=0.0, max=1e6, unit="s^2/rad^2"),
+            q_integral=r.number("q_integral", 0.01, min=1e-6, max=1e6, unit="1/(rad s)^2"),
+            r_rudder=r.number("r_rudder", 1.0, min=1e-6, max=1e6, unit="1/rad^2"),
+            meas_heading_std_rad=math.radians(r.number("meas_heading_std_deg", 0.5, min=1e-4, max=90.0, unit="deg")),
+            meas_rate_std_rads=math.radians(r.number("meas_rate_std_deg_s", 0.3, min=1e-4, max=90.0, unit="deg/s")),
+            process_std=math.radians(r.number("process_std_deg", 0.5, min=1e-4, max=90.0, unit="deg")),
         )
         r.raw("description")
         r.finish()
         P = context.params
         controlled = "psi_F" if self.target == "float" else "psi_G"
-        self.design = design_lqi(trim(P, context.env_nominal, 0.0), self.period_s, w, controlled)
+        try:
+            self.design = design_lqi(trim(P, context.env_nominal, 0.0), self.period_s, w, controlled)
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+            raise ConfigError(
+                context.source, None, f"the LQI design has no solution for these weights and period ({exc})"
+            ) from None
         self.limit = P.rudder_max
         self.rate_step = P.rudder_rate_max * self.period_s
         self.iF = self.design.states.index("psi_F")
