@@ -358,6 +358,20 @@ def test_sweep_worker_refuses_plugins_when_told(tmp_path):
     assert not marker.exists()
 
 
+@pytest.mark.parametrize("engine", ["inline", "local"])
+def test_every_engine_passes_no_plugins_to_its_workers(tmp_path, engine):
+    """``run_sweep(..., allow_plugins=False)`` reaches the workers of each engine: a case that
+    names a plug-in (written after the command's own check) is refused there."""
+    from wdr_control.errors import ConfigError
+    from wdr_control.sweep.engines import run_inline, run_local
+
+    study, marker = _plugin_project(tmp_path)
+    stream = run_inline([(0, study)], False) if engine == "inline" else run_local([(0, study)], 1, False)
+    with pytest.raises(ConfigError, match="--no-plugins"):
+        list(stream)
+    assert not marker.exists()
+
+
 @pytest.mark.parametrize("cmd", ["bode", "rlocus"])
 def test_analysis_commands_honour_no_plugins(tmp_path, capsys, cmd):
     study, marker = _plugin_project(tmp_path)
@@ -617,3 +631,19 @@ def test_no_temporary_folder_for_the_cache_either(fresh_cache, tmp_path, capsys,
     assert float(f(0.0)) == 7.0 and f.class_name() != "External"
     err = [ln for ln in capsys.readouterr().err.splitlines() if "not writable" not in ln]
     assert len(err) == 1 and "No space left on device" in err[0] and "virtual machine" in err[0], err
+
+
+def test_every_error_crosses_a_process_boundary():
+    """A worker's error reaches the sweep whole (a ConfigError that could not be unpickled
+    broke the process pool instead)."""
+    import pickle
+
+    from wdr_control import errors
+
+    made = [errors.ConfigError("f.toml", "waves.height_m", "too high"), errors.ConfigError(None, None, "bad")]
+    made += [
+        cls("text") for cls in (errors.TrimError, errors.SimulationError, errors.ControllerError, errors.OutputError)
+    ]
+    for exc in made:
+        back = pickle.loads(pickle.dumps(exc))
+        assert type(back) is type(exc) and str(back) == str(exc) and vars(back) == vars(exc)

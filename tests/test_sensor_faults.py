@@ -323,6 +323,13 @@ def test_a_raising_controller_is_one_line_naming_it_exit_2(tmp_path, capsys):
         simulate(load_study(p), load_study(p).controllers[0])
 
 
+def test_a_raising_controller_in_a_sweep_is_a_failed_row_not_a_lost_vehicle(tmp_path):
+    p = _plugin_study(tmp_path, "raising_sweep_ctl", "return 1 / 0")
+    (row,) = run_case(p)
+    assert "controller 'mine' raised ZeroDivisionError" in row["error"]
+    assert row["pass"] is False and row["ok.max_failure_fraction"] is False and row["lost_control"] is False
+
+
 def test_keyboard_interrupt_in_a_controller_still_propagates(tmp_path):
     p = _plugin_study(tmp_path, "interrupted_ctl", "raise KeyboardInterrupt")
     study = load_study(p)

@@ -36,6 +36,10 @@ class ConfigError(WdrControlError):
             where += f": key '{key}'"
         super().__init__(f"{where}: {message}")
 
+    def __reduce__(self):
+        # rebuilt from its three parts: a sweep worker's error crosses a process boundary
+        return (type(self), (self.path, self.key, self.message))
+
 
 class TrimError(WdrControlError):
     """No steady straight running exists (or Newton's method could not find it)."""

@@ -188,7 +188,9 @@ def judge(entry: dict, criteria, lost: bool = False) -> dict:
         "overshoot_deg": every("overshoot_deg", criteria.overshoot_deg),
         "steady_error_deg": every("steady_error_deg", criteria.steady_error_deg, absolute=True),
         "oscillation_pp_deg": every("oscillation_pp_deg", criteria.oscillation_pp_deg),
-        "max_failure_fraction": bool(frac <= criteria.max_failure_fraction) and not entry.get("diverged", False),
+        "max_failure_fraction": bool(frac <= criteria.max_failure_fraction)
+        and not entry.get("diverged", False)
+        and not entry.get("controller_error", False),
     }
     out = {k: bool(v) for k, v in out.items()}
     out["lost_control"] = bool(lost)

@@ -110,6 +110,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         force=args.force,
         dashboard=args.dashboard,
         resume_options=("--no-plugins",) if args.no_plugins else (),
+        allow_plugins=not args.no_plugins,
     )
     if args.json:
         print(json.dumps(res.summary, indent=2))

@@ -43,12 +43,14 @@ def _init_local_worker() -> None:
     watch_parent()
 
 
-def run_inline(jobs: Iterable[tuple[int, Path]]) -> Iterator[tuple[int, list[dict]]]:
+def run_inline(jobs: Iterable[tuple[int, Path]], allow_plugins: bool = True) -> Iterator[tuple[int, list[dict]]]:
     for index, path in jobs:
-        yield index, run_case(path)
+        yield index, run_case(path, allow_plugins=allow_plugins)
 
 
-def run_local(jobs: Iterable[tuple[int, Path]], workers: int) -> Iterator[tuple[int, list[dict]]]:
+def run_local(
+    jobs: Iterable[tuple[int, Path]], workers: int, allow_plugins: bool = True
+) -> Iterator[tuple[int, list[dict]]]:
     """A pool of ``workers`` fresh Python processes ("spawn": CasADi objects are not
     inherited; each worker loads the compiled functions from the disk cache once).  A worker
     that dies (killed, out of memory) raises ``BrokenProcessPool`` here."""
@@ -66,7 +68,7 @@ def run_local(jobs: Iterable[tuple[int, Path]], workers: int) -> Iterator[tuple[
                 except StopIteration:
                     more = False
                     break
-                pending[pool.submit(run_case, str(path))] = index
+                pending[pool.submit(run_case, str(path), None, allow_plugins)] = index
             if not pending:
                 break
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -89,10 +91,10 @@ def _processes(pool: ProcessPoolExecutor) -> list:
     return list((getattr(pool, "_processes", None) or {}).values())
 
 
-def _dask_case(path: str, text: str) -> list[dict]:
+def _dask_case(path: str, text: str, allow_plugins: bool = True) -> list[dict]:
     """A task of the local Dask cluster: its worker exits when the sweep dies."""
     watch_parent()
-    return run_case(path, text)
+    return run_case(path, text, allow_plugins)
 
 
 def connect(scheduler: str):
@@ -143,7 +145,11 @@ def local_cluster(workers: int, dashboard: bool = False):
 
 
 def run_dask(
-    jobs: Iterable[tuple[int, Path]], workers: int, scheduler: str | None = None, dashboard: bool = False
+    jobs: Iterable[tuple[int, Path]],
+    workers: int,
+    scheduler: str | None = None,
+    dashboard: bool = False,
+    allow_plugins: bool = True,
 ) -> Iterator[tuple[int, list[dict]]]:
     """Dask distributed: submit to the cluster at ``scheduler`` or start a TLS-secured
     ``LocalCluster`` of ``workers`` single-threaded processes (:func:`local_cluster`).  Each
@@ -178,7 +184,12 @@ def run_dask(
             except StopIteration:
                 return False
             fut = client.submit(
-                task, str(path), Path(path).read_text(), key=f"wdr-case-{index}-{os.getpid()}", pure=False
+                task,
+                str(path),
+                Path(path).read_text(),
+                allow_plugins,
+                key=f"wdr-case-{index}-{os.getpid()}",
+                pure=False,
             )
             futures[fut.key] = (index, fut)
             done_iter.add(fut)

@@ -274,6 +274,7 @@ def run_sweep(
     force: bool = False,
     dashboard: bool = False,
     resume_options: tuple[str, ...] = (),
+    allow_plugins: bool = True,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its folder.
 
@@ -298,6 +299,9 @@ def run_sweep(
         A progress bar with ETA on stderr (tqdm).
     force : bool
         Write into a folder that holds another command's results (they are kept).
+    allow_plugins : bool
+        False: every worker refuses ``type = "python"`` controllers too (``--no-plugins``;
+        the command checks the base study before any work).
     dashboard : bool
         The local Dask cluster serves its dashboard on 127.0.0.1:8787.
     resume_options : tuple of str
@@ -332,11 +336,25 @@ def run_sweep(
             controllers,
             dashboard,
             resume_options,
+            allow_plugins,
         )
 
 
 def _run_sweep(
-    spec, out, workers, given_workers, engine, scheduler, resume, plots, log, progress, controllers, dashboard, options
+    spec,
+    out,
+    workers,
+    given_workers,
+    engine,
+    scheduler,
+    resume,
+    plots,
+    log,
+    progress,
+    controllers,
+    dashboard,
+    options,
+    allow_plugins,
 ) -> SweepResult:
     cols = columns(spec)
     runs = out / "runs.csv"
@@ -398,11 +416,11 @@ def _run_sweep(
     stream = None
     try:
         if engine == "dask":
-            stream = run_dask(jobs(), workers, scheduler, dashboard)
+            stream = run_dask(jobs(), workers, scheduler, dashboard, allow_plugins)
         elif workers == 1:
-            stream = run_inline(jobs())
+            stream = run_inline(jobs(), allow_plugins)
         else:
-            stream = run_local(jobs(), workers)
+            stream = run_local(jobs(), workers, allow_plugins)
         for index, rows in stream:
             for r in rows:
                 r["scenario"] = index

@@ -11,7 +11,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from ..errors import SimulationError
+from ..errors import ControllerError, SimulationError
 from ..metrics import judge, result_lost_control, result_metrics
 from ..numerics import compile_cache
 from ..reach import constant_rudder_reach
@@ -111,6 +111,9 @@ def _run(path: Path, allow_plugins: bool = True) -> list[dict[str, Any]]:
             entry = result_metrics(res)
             lost = result_lost_control(res, study.criteria)
             error = ""
+        except ControllerError as exc:  # the controller raised: a failed run, not a lost vehicle
+            entry = {"target": ctl.target, "controller_error": True}
+            lost, error = False, str(exc)
         except SimulationError as exc:  # the plant diverged: control is lost
             entry = {"target": ctl.target, "diverged": True}
             lost, error = True, str(exc)
