@@ -358,6 +358,20 @@ def test_sweep_worker_refuses_plugins_when_told(tmp_path):
     assert not marker.exists()
 
 
+@pytest.mark.parametrize("engine", ["inline", "local"])
+def test_every_engine_passes_no_plugins_to_its_workers(tmp_path, engine):
+    """``run_sweep(..., allow_plugins=False)`` reaches the workers of each engine: a case that
+    names a plug-in (written after the command's own check) is refused there."""
+    from wdr_control.errors import ConfigError
+    from wdr_control.sweep.engines import run_inline, run_local
+
+    study, marker = _plugin_project(tmp_path)
+    stream = run_inline([(0, study)], False) if engine == "inline" else run_local([(0, study)], 1, False)
+    with pytest.raises(ConfigError, match="--no-plugins"):
+        list(stream)
+    assert not marker.exists()
+
+
 @pytest.mark.parametrize("cmd", ["bode", "rlocus"])
 def test_analysis_commands_honour_no_plugins(tmp_path, capsys, cmd):
     study, marker = _plugin_project(tmp_path)
@@ -572,16 +586,21 @@ def test_a_command_line_file_name_too_long_is_one_line(tmp_path, capsys, cmd):
     _one_line_exit2(capsys, [cmd, "b" * 300, "--out", str(tmp_path / "o")], "too long")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="found by the controller-file fuzz: controllers/lqi.py accepts period_s = 1e-300 (positive, <= 10 s) and "
-    "its design raises numpy LinAlgError; the controllers' owner is to bound period_s (e.g. a multiple of dt_s)",
-)
-def test_lqi_period_without_physical_sense_is_one_line(tmp_path, capsys):
+LQI_BAD = [
+    "period_s = 1e-300",
+    "q_heading = 1e308",
+    "process_std_deg = 1e308",
+    "meas_heading_std_deg = 1e308",
+    "q_difference = 1180591620717411303424",
+]
+
+
+@pytest.mark.parametrize("setting", LQI_BAD)
+def test_lqi_settings_without_physical_sense_are_one_line(tmp_path, capsys, setting):
     p = tmp_path / "s.toml"
     p.write_text(
         PID_STUDY.format(name="s").replace(
-            'name = "pid-paper"\nconfig = "pid_paper"', 'name = "lqi"\nconfig = "lqi"\nperiod_s = 1e-300'
+            'name = "pid-paper"\nconfig = "pid_paper"', f'name = "lqi"\nconfig = "lqi"\n{setting}'
         )
     )
     try:
@@ -589,4 +608,42 @@ def test_lqi_period_without_physical_sense_is_one_line(tmp_path, capsys):
     except Exception as exc:  # the traceback a user would see
         pytest.fail(f"traceback: {type(exc).__name__}: {exc}")
     err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and "period_s" in err[0], err
+    assert rc == 2 and len(err) == 1 and setting.split(" =")[0] in err[0], err
+
+
+@pytest.mark.parametrize("name", ["\\u0000", "a\\u0007b", ".hidden", "a/b", "x" * 230])
+def test_sweep_names_that_cannot_name_a_folder_are_refused(tmp_path, capsys, name):
+    (tmp_path / "base.toml").write_text(PID_STUDY.format(name="base"))
+    p = tmp_path / "sw.toml"
+    p.write_text(f'name = "{name}"\nbase = "base.toml"\n[vary]\n"waves.length_m" = [8.0]\n')
+    _one_line_exit2(capsys, ["sweep", str(p), "--workers", "1", "--out", str(tmp_path / "o")], f"{p}: key 'name'")
+
+
+def test_no_temporary_folder_for_the_cache_either(fresh_cache, tmp_path, capsys, monkeypatch):
+    """Full disk everywhere: the cache folder cannot be written and no temporary cache can be
+    made (mkdtemp fails): one warning, the CasADi virtual machine, no traceback."""
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a file, not a folder")
+    monkeypatch.setenv("WDR_CONTROL_CACHE", str(blocker / "cache"))
+    monkeypatch.setattr(compile_cache, "_fallback_dir", None)
+    monkeypatch.setattr(compile_cache.tempfile, "mkdtemp", _enospc)
+    f = compile_cache.compile_function(_tiny("wdr_test_no_tmp"))
+    assert float(f(0.0)) == 7.0 and f.class_name() != "External"
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "not writable" not in ln]
+    assert len(err) == 1 and "No space left on device" in err[0] and "virtual machine" in err[0], err
+
+
+def test_every_error_crosses_a_process_boundary():
+    """A worker's error reaches the sweep whole (a ConfigError that could not be unpickled
+    broke the process pool instead)."""
+    import pickle
+
+    from wdr_control import errors
+
+    made = [errors.ConfigError("f.toml", "waves.height_m", "too high"), errors.ConfigError(None, None, "bad")]
+    made += [
+        cls("text") for cls in (errors.TrimError, errors.SimulationError, errors.ControllerError, errors.OutputError)
+    ]
+    for exc in made:
+        back = pickle.loads(pickle.dumps(exc))
+        assert type(back) is type(exc) and str(back) == str(exc) and vars(back) == vars(exc)
