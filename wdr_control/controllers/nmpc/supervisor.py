@@ -2,8 +2,10 @@
 
 Per sample, as :meth:`NMPC.step <wdr_control.controllers.nmpc.NMPC.step>` executes it:
 
-1. estimate (the estimator's update with this measurement);
-2. the safe controller steps (it runs every sample, kept bumpless);
+1. the sensor gate checks the measurement (an invalid channel: its last valid sample, counted
+   as a sensor fault), and the estimator updates with the valid channels;
+2. the safe controller steps on the raw measurement (it checks it itself; it runs every
+   sample, kept bumpless);
 3. :meth:`Supervisor.new_setpoint` -- a new set point: the turn rule and the progress check
    start afresh;
 4. holding (:mod:`.rules.holding`) -- the EKF's disturbance walks slowed or restored;
