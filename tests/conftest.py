@@ -24,6 +24,24 @@ def compile_cache(tmp_path_factory):
         os.environ["WDR_CONTROL_CACHE"] = old
 
 
+@pytest.fixture(scope="session")
+def compiled_artifacts(compile_cache):
+    """The default study's NMPC (every RK4 step count it may use) and its EKF, built -- and on
+    a cold cache compiled -- once for the session, before the first test that needs them."""
+    from wdr_control.simulation import make_controller
+
+    study = shipped_study("default")
+    spec = next(s for s in study.controllers if s.type == "nmpc")
+    return make_controller(spec, study)
+
+
+@pytest.fixture(autouse=True)
+def _compiled_first(request):
+    """A test marked ``compile`` gets the session's compiled artefacts before it starts."""
+    if request.node.get_closest_marker("compile") is not None:
+        request.getfixturevalue("compiled_artifacts")
+
+
 def study_file(name: str):
     """Path of a shipped study."""
     return shipped_file("studies", name)

@@ -85,6 +85,7 @@ def test_linear_step_matches_nonlinear():
         assert np.max(np.abs(nl - li)) <= 0.10 * rng, name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("w", [0.02, 0.05, 0.1])
 def test_sine_response_matches_bode(w):
     T = trim(P, ENV0)

@@ -44,6 +44,7 @@ def study(tmp_path, name="t", duration=60.0, extra="", replace=None):
     return p
 
 
+@pytest.mark.slow
 def test_run_writes_results_and_json(tmp_path, capsys):
     out = tmp_path / "res"
     rc = main(["run", str(study(tmp_path)), "--out", str(out), "--json"])
@@ -107,6 +108,7 @@ def test_bad_input_one_line_exit_2_no_results(tmp_path, capsys, label, rep, key)
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_bad_input_subprocess_has_no_traceback(tmp_path):
     p = study(tmp_path, replace=("duration_s = 60.0", "duration_s = -1"))
     r = subprocess.run(
@@ -119,6 +121,7 @@ def test_bad_input_subprocess_has_no_traceback(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_help_mentions_units():
     r = subprocess.run([sys.executable, "-m", "wdr_control.cli", "run", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "metrics.json" in r.stdout

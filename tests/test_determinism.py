@@ -59,6 +59,8 @@ def nmpc_run(tmp_path_factory):
     return study, ctl, simulate(study, ctl)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_slow_clock_does_not_change_the_closed_loop(nmpc_run, monkeypatch):
     """Every solve made to look 700 ms long (the former 500-ms solve limit handed such a
     sample to the LQI): the same commands, headings and estimates to the last bit, and no
@@ -73,6 +75,7 @@ def test_a_slow_clock_does_not_change_the_closed_loop(nmpc_run, monkeypatch):
     assert slow.solver["deadline_misses"] == 0  # no deadline is set by default
 
 
+@pytest.mark.compile
 def test_a_deadline_is_counted_never_acted_on(nmpc_run, monkeypatch):
     """With ``deadline_ms`` set, the solves slower than it are counted and reported, and the
     commands are those of the run without a deadline."""
@@ -85,6 +88,8 @@ def test_a_deadline_is_counted_never_acted_on(nmpc_run, monkeypatch):
     assert any("deadline_ms = 100 ms" in m and "commands are unchanged" in m for m in slow.messages)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_max_solve_ms_is_read_as_the_deadline(tmp_path):
     """The former key names the same deadline (report only); both keys at once are refused
     with the file and key named."""
@@ -126,6 +131,8 @@ config = "nmpc"
 """
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_every_step_count_is_built_before_the_first_sample(tmp_path, monkeypatch):
     """The transcriptions of every RK4 step count from the set-up count to ``max_substeps``
     exist after set-up; a run that changes the count (at t = 2 s here) builds nothing."""

@@ -49,6 +49,8 @@ def _truth_run(pred, current, cmd, seconds, Ts=1.0, noise=None, seed=0):
     return out
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("current", [(0.05, 0.08), (-0.1, 0.0), (0.0, 0.0)])
 def test_ekf_recovers_current(pred, current):
     ekf = CurrentEKF(pred, 1.0)
@@ -63,6 +65,7 @@ def test_ekf_recovers_current(pred, current):
     assert est.xr[2] == pytest.approx(run[-1][1][2], abs=math.radians(0.2))
 
 
+@pytest.mark.compile
 def test_ekf_with_noisy_sensors(pred):
     # the filter's noise is the controller's assumption (EKFSettings), not the study's sensors
     assumed = EKFSettings(heading_std=math.radians(0.5), yaw_rate_std=math.radians(0.2), gps_velocity_std=0.02)
@@ -88,6 +91,8 @@ def test_oracle_returns_truth():
     assert np.array_equal(est.xr, reduce_state(x))
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_ekf_estimates_its_measurement_noise(pred):
     """Sensors 3x noisier than the filter assumes (compass 1.5 deg, gyro 0.6 deg/s, GPS
     0.06 m/s): the innovation-based noise estimate finds them (within 30 %), and the heading
@@ -110,6 +115,8 @@ def test_ekf_estimates_its_measurement_noise(pred):
     assert errors[True] < 0.8 * errors[False], errors
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("gain, float_yaw_gain", [(0.75, 1.0), (1.0, 0.7), (0.8, 0.75)])
 def test_ekf_estimates_rudder_and_float_yaw_response(pred, gain, float_yaw_gain):
     """A vehicle whose rudder turns it with ``gain`` times the model's effect and whose float

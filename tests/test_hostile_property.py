@@ -21,6 +21,7 @@ import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -393,24 +394,28 @@ def _settings(kind: str):
     )
 
 
+@pytest.mark.slow
 @_settings("study")
 @given(data=strategy("study"))
 def test_mutated_studies_run_or_fail_cleanly(data):
     event(run_one("study", data)[0])
 
 
+@pytest.mark.slow
 @_settings("model")
 @given(data=strategy("model"))
 def test_mutated_model_files_load_or_fail_cleanly(data):
     event(run_one("model", data)[0])
 
 
+@pytest.mark.slow
 @_settings("controller")
 @given(data=strategy("controller"))
 def test_mutated_controller_files_build_or_fail_cleanly(data):
     event(run_one("controller", data)[0])
 
 
+@pytest.mark.slow
 @_settings("sweep")
 @given(data=strategy("sweep"))
 def test_mutated_sweep_files_load_or_fail_cleanly(data):

@@ -101,6 +101,7 @@ def test_readme_python_examples_run(tmp_path, monkeypatch):
         exec(compile(code, "README.md", "exec"), {"__name__": "readme"})
 
 
+@pytest.mark.slow
 def test_console_script_runs_from_any_folder(tmp_path):
     """The installed entry point finds its shipped files without a checkout in the path."""
     r = subprocess.run(

@@ -91,6 +91,7 @@ def test_plus_minus_rudder_give_mirrored_tracks(P):
     assert tr_p[IX["psi_G"], -1] > 0  # positive rudder turns to starboard
 
 
+@pytest.mark.slow
 def test_no_blow_up_over_1000_s_in_half_metre_waves(P):
     tr, y = run(P, "resolved", np.zeros(12), 20.0, 1000.0, H=0.5)
     assert np.all(np.isfinite(tr)) and np.all(np.isfinite(y))
@@ -106,6 +107,7 @@ def test_averaged_matches_resolved_mean_speed(P):
     assert abs(ua - ur) / ur < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("wave_dir_deg", [180.0, 135.0])
 def test_averaged_matches_resolved_mean_speed_against_the_waves(P, wave_dir_deg):
     """Against the waves the float follows less of the orbital flow and runs slower (reference

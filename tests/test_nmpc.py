@@ -69,12 +69,15 @@ def _check_rudder(res, study):
     assert np.max(rate) <= study.model.rudder_rate_max * (1 + 1e-6) + 1e-9
 
 
+@pytest.mark.compile
 def test_default_study_lists_nmpc_and_baselines(default_study, step_study):
     for st in (default_study, step_study):
         names = [s.name for s in st.controllers]
         assert {"pid-paper", "lqi", "nmpc"} <= set(names)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_paper_scenario_unknown_current_meets_criteria(default_runs, default_study):
     res = default_runs["nmpc"]
     assert _spec(default_study, "nmpc").settings.get("estimator", "ekf") == "ekf"
@@ -82,6 +85,7 @@ def test_paper_scenario_unknown_current_meets_criteria(default_runs, default_stu
     _check_rudder(res, default_study)
 
 
+@pytest.mark.compile
 def test_ekf_estimates_the_current(default_runs):
     c = default_runs["nmpc"].columns
     tail = c["t_s"] >= 300
@@ -91,6 +95,8 @@ def test_ekf_estimates_the_current(default_runs):
     assert abs(np.median(c["current_east_est_mps"][tail])) < 0.02
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("runs", ["default_runs", "step_runs"])
 def test_nmpc_iae_lower_than_pid_and_lqi(runs, request):
     r = request.getfixturevalue(runs)
@@ -99,17 +105,21 @@ def test_nmpc_iae_lower_than_pid_and_lqi(runs, request):
     assert iae["nmpc"] < iae["lqi"], iae
 
 
+@pytest.mark.compile
 def test_step_schedule_every_step_settles(step_runs, step_study):
     res = step_runs["nmpc"]
     _check_every_step(res, step_study, 0.5)
     _check_rudder(res, step_study)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_sensor_noise_case(noisy_run, default_study):
     _check_paper_criteria(noisy_run, 1.0)
     _check_rudder(noisy_run, default_study)
 
 
+@pytest.mark.compile
 def test_solver_statistics_and_logs(default_runs):
     res = default_runs["nmpc"]
     s = res.solver
@@ -120,6 +130,8 @@ def test_solver_statistics_and_logs(default_runs):
         assert k in res.columns
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_step_schedule_with_sensor_noise(step_study):
     st = dataclasses.replace(step_study, sensors=Sensors(math.radians(0.5), math.radians(0.2), 0.02, 11))
     _check_every_step(simulate(st, _spec(st, "nmpc")), st, 1.0)

@@ -47,6 +47,8 @@ def faulty_run():
     return study, ctl, simulate(study, ctl)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_faults_are_counted_with_their_reasons(faulty_run):
     _, ctl, res = faulty_run
     n_bad = int(BAD_QP[1] - BAD_QP[0]) + int(NAN_LIN[1] - NAN_LIN[0])
@@ -55,6 +57,7 @@ def test_faults_are_counted_with_their_reasons(faulty_run):
     assert "planned rudder outside" in text and "not finite at the linearisation point" in text
 
 
+@pytest.mark.compile
 def test_control_is_never_lost_and_recovers_within_30_s(faulty_run):
     study, _, res = faulty_run
     c = res.columns
@@ -70,6 +73,8 @@ def test_control_is_never_lost_and_recovers_within_30_s(faulty_run):
         assert np.max(err[back]) <= 2.0
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_step_into_a_non_finite_prediction_is_halved():
     """A Gauss-Newton step whose end point has no finite linearisation is halved (the QP data
     are then those of the half step) instead of failing the solve; when no halving helps, the
@@ -113,6 +118,8 @@ def test_a_step_into_a_non_finite_prediction_is_halved():
     solver.linearise = linearise
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_qp_step_just_outside_a_bound_is_put_on_it():
     """DAQP reports "optimal" for steps a few 1e-6 rad outside a rudder bound the plan holds:
     within ``limit_tolerance_rad`` such a step is put onto the bound; beyond it, it fails."""

@@ -53,6 +53,7 @@ hold_walk_scale = 1.0
 """
 
 
+@pytest.mark.compile
 def test_scaling_the_walks_touches_only_the_disturbance_states():
     P = shipped_model()
     env = make_env(P, SimpleNamespace(height_m=0.2, length_m=8.0, direction_rad=0.0), None)
@@ -65,6 +66,8 @@ def test_scaling_the_walks_touches_only_the_disturbance_states():
     assert np.array_equal(ekf._Qd, q0)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_holding_slows_the_walks_and_less_compass_noise_reaches_the_heading(tmp_path):
     """The walks are slowed only from 30 s after the estimate came within 2 deg (never in the
     turn) and stay slowed while the heading holds; the float heading's p-p over the last 100 s

@@ -24,6 +24,7 @@ def _nmpc(study, **over):
     return make_controller(spec, study)
 
 
+@pytest.mark.compile
 def test_import_from_package():
     from wdr_control.controllers import NMPC, PID  # noqa: F401
     from wdr_control.controllers.nmpc import NMPC as N2
@@ -31,6 +32,7 @@ def test_import_from_package():
     assert NMPC is N2
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize(
     "key,value",
     [
@@ -51,6 +53,7 @@ def test_bad_settings_name_file_and_key(study, key, value):
     assert "nmpc.toml" in msg and key in msg and "\n" not in msg
 
 
+@pytest.mark.compile
 def test_cli_bad_nmpc_setting_exit_2(tmp_path, capsys):
     from wdr_control.cli import main
 
@@ -71,6 +74,8 @@ def _meas_pair(study):
     return Measurement(0.0, 0, 0, 0, 0, 0.3, 0, 0, x0, env), x0, env
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_failed_solve_restarts_cold_then_hands_over_to_the_safe_controller(study):
     ctl = _nmpc(study, estimator="oracle", fallback_after=2, healthy_after=2)
     meas, x0, env = _meas_pair(study)
@@ -100,6 +105,8 @@ def test_failed_solve_restarts_cold_then_hands_over_to_the_safe_controller(study
     assert ctl.stats()["failures"] == 3
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_invalid_qp_step_is_rejected_with_its_reason(study):
     ctl = _nmpc(study, estimator="oracle")
     meas, x0, env = _meas_pair(study)
@@ -118,6 +125,8 @@ def test_invalid_qp_step_is_rejected_with_its_reason(study):
     assert "planned rudder outside" in " ".join(ctl.messages())
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_keyboard_interrupt_is_never_a_failure(study):
     ctl = _nmpc(study, estimator="oracle")
     meas, x0, env = _meas_pair(study)

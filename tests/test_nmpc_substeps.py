@@ -25,12 +25,14 @@ from .conftest import study_file
 FAST_SEA = Waves(0.50, 9.5, math.radians(206.0))
 
 
+@pytest.mark.compile
 def test_rk4_amplification_bounds_the_real_axis_at_minus_2_785():
     assert rk4_amplification(0.0) == 1.0
     assert rk4_amplification(-2.7) < 1.0 < rk4_amplification(-2.8)
     assert rk4_amplification(-1.0 + 2.0j) < 1.0  # damped oscillations are inside too
 
 
+@pytest.mark.compile
 def test_stable_substeps_of_a_known_mode():
     # lambda = -9 /s over 1 s: h = 1/3 s gives z = -3 (|R| = 1.375), h = 1/4 s z = -2.25
     assert rk4_stable_substeps([-9.0], 1.0) == 4
@@ -40,6 +42,7 @@ def test_stable_substeps_of_a_known_mode():
     assert rk4_stable_substeps([0.5, 1j], 1.0) == 1  # modes that do not decay are left out
 
 
+@pytest.mark.compile
 @settings(max_examples=200, deadline=None)
 @given(
     st.lists(
@@ -68,6 +71,7 @@ def _prediction(study):
     return PredictionModel(study.model, env, 0.5), env
 
 
+@pytest.mark.compile
 def test_a_faster_sea_has_a_faster_mode(default):
     pred, env_default = _prediction(default)
     _, env_fast = _prediction(dataclasses.replace(default, waves=FAST_SEA))
@@ -83,6 +87,8 @@ def _nmpc(study, **settings):
     return make_controller(spec, study)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_the_step_counts_follow_the_sea(default):
     ctl = _nmpc(default)
     assert (ctl.substeps, ctl.ekf_substeps) == (2, 4)  # the default sea keeps the configured counts
@@ -147,6 +153,8 @@ def _adapted_and_fixed(tmp_path, text: str):
     return adapted
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_in_a_fast_sea_the_prediction_stays_valid(tmp_path):
     """H 0.50 m (above the robustness sweep's 0.3 m), a 0.42 m/s current on the float and a
     heavier float than the model's: with two RK4 steps per second the prediction diverges
@@ -186,6 +194,8 @@ stable_substeps = false
 """
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_the_step_count_follows_the_plans(tmp_path):
     """Seed-13 scenario 75 of the robustness sweep (inside its ranges): the sea alone needs
     2 steps, but in the first seconds the EKF's current estimate (0.39 m/s where 0.21 m/s

@@ -46,6 +46,8 @@ def _study(base, waves=None, current=None, schedule=None, duration=300.0):
     return st
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 @pytest.mark.parametrize("name", list(SCENARIOS))
 def test_trigger_scenario_keeps_control_and_settles(base, name):
     st = _study(base, **SCENARIOS[name])
@@ -91,6 +93,8 @@ config = "nmpc"
 """
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_weather_vaning_barrier_is_passed_the_other_way_round(tmp_path):
     """Scenario 83 of the robustness sweep: a 0.29 m/s current on the float makes a band of
     headings that full rudder cannot cross the short way to 180 deg (the LQI stalls in it and
@@ -138,6 +142,8 @@ turn_first_check_s = 10.0
 """
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_turn_direction_rollouts_choose_the_open_side(tmp_path):
     """Scenario 92 of the robustness sweep: a 0.24 m/s current on the float; turning to 180 deg
     the positive way stalls near 45-60 deg with full rudder (no trim there), the negative way
@@ -195,6 +201,8 @@ def _rudder_reversals(res, until_s, after_s=-math.inf, beyond_deg=5.0):
     return int(np.sum(signs[1:] != signs[:-1]))
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_half_turn_keeps_its_way_round_under_compass_noise(tmp_path):
     """Scenario 72 of the robustness sweep: a 180 deg step from rest, so the wrapped error
     starts at +-180 deg and compass noise flips its sign.  With the wrap hysteresis the NMPC
@@ -249,6 +257,8 @@ wrap_hysteresis_deg = 0.0
 """
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_mid_run_half_turn_is_decided_at_the_change(tmp_path):
     """A 180 deg set-point change at 200 s, after the estimator has converged (irregular sea,
     wind, current on both bodies, a weaker rudder and heavier float than modelled): the turn
@@ -345,6 +355,8 @@ def _kept_by_the_rule(st, ruled, plain, counter: str) -> dict:
     return result_metrics(ruled)["float"]
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
     """Held-out scenario 92 (small waves, H 0.12 m; 0.23 m/s current on the float; 180 deg):
     with full positive rudder the float stalls near 100 deg for good.  The full-rudder
@@ -365,6 +377,8 @@ def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     """Held-out scenario 55 (0.27 m/s current on the float, 90 deg, plant unlike the model):
     the prediction model says the short way arrives in about 120 s, but the true plant creeps
@@ -390,6 +404,8 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_90_degree_step_against_the_waves_does_not_overshoot(tmp_path):
     """Fresh-seed 43 scenario 61 (90 deg from rest, waves travelling toward 205 deg, i.e.
     against the start heading; H 0.2 m, 6.6 m; 0.07 m/s current on the float; rudder lift
@@ -411,6 +427,8 @@ def test_a_90_degree_step_against_the_waves_does_not_overshoot(tmp_path):
     assert bad["overshoot_deg"] > 2 * st.criteria.overshoot_deg
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_half_turn_from_the_start_is_decided_after_the_first_estimates(tmp_path):
     """Held-out scenario 85 (0.21 m/s current on the float, 180 deg from rest, rudder lift
     x0.74): the negative way round arrives in about 60 s, the positive in about 120 s.  The
@@ -432,6 +450,8 @@ def test_a_half_turn_from_the_start_is_decided_after_the_first_estimates(tmp_pat
     assert early["iae_deg_s"] < late["iae_deg_s"]
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_rudder_the_model_has_reversed_is_caught_by_the_progress_check(tmp_path):
     """Held-out scenario 8 of seed 13 (weak waves, H 0.11 m; 0.2 m/s head current on both
     bodies; drag x1.30): the vehicle drifts backwards over ground.  In the first 8 s the EKF
@@ -456,6 +476,8 @@ def test_a_rudder_the_model_has_reversed_is_caught_by_the_progress_check(tmp_pat
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_a_stalled_turn_whose_arrival_lies_beyond_the_horizon_holds_full_rudder(tmp_path):
     """Held-out scenario 60 of seed 17 (weak waves, H 0.10 m; 0.29 m/s current on the float,
     90 deg): the float stalls near 23 deg.  The full-rudder roll-outs arrive, but only after

@@ -170,6 +170,7 @@ def test_cache_on_another_filesystem_than_tmpdir(tmp_path, monkeypatch):
     assert float(f(0.0)) == 5.0
 
 
+@pytest.mark.slow
 def test_unwritable_cache_runs_the_pid_study(tmp_path):
     """A cache that cannot be written (here: its parent is a file, which stops root too)
     falls back to a temporary cache with one warning line."""
@@ -195,6 +196,7 @@ def test_unwritable_cache_runs_the_pid_study(tmp_path):
     assert r.stderr.count("not writable") == 1 and "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_concurrent_cold_builds_compile_each_artefact_once(tmp_path):
     script = textwrap.dedent("""
         import casadi as ca, sys
@@ -228,6 +230,8 @@ def _sigint_default() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.slow
+@pytest.mark.compile
 def test_sigint_during_nmpc_run_exits_130_without_results(tmp_path):
     p = tmp_path / "n.toml"
     p.write_text(
@@ -286,6 +290,7 @@ def test_no_plugins_refuses_python_controllers(tmp_path, capsys):
     _one_line_exit2(capsys, ["run", str(p), "--no-plugins", "--out", str(tmp_path / "o")], "--no-plugins")
 
 
+@pytest.mark.slow
 def test_plugin_beside_the_study_imports_from_the_command_line(tmp_path):
     (tmp_path / "mymodule.py").write_text(
         textwrap.dedent("""

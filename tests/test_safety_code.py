@@ -358,6 +358,7 @@ def test_sweep_worker_refuses_plugins_when_told(tmp_path):
     assert not marker.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["inline", "local"])
 def test_every_engine_passes_no_plugins_to_its_workers(tmp_path, engine):
     """``run_sweep(..., allow_plugins=False)`` reaches the workers of each engine: a case that

@@ -205,6 +205,7 @@ def test_a_second_command_into_a_locked_folder_stops_naming_the_holder(tmp_path,
     assert (out / "runs.csv").read_text() == before  # no row written twice, none lost
 
 
+@pytest.mark.slow
 def test_two_sweeps_at_once_give_each_row_once(tmp_path):
     sweep = _sweep_file(tmp_path, samples=3)
     out = tmp_path / "o"
@@ -222,6 +223,7 @@ def test_two_sweeps_at_once_give_each_row_once(tmp_path):
 
 
 # ---------------------------------------------------------------- commands sharing a folder
+@pytest.mark.slow
 def test_rlocus_after_bode_keeps_the_bode_figures(tmp_path):
     out = tmp_path / "analysis"
     assert main(["bode", "--out", str(out)]) == 0
@@ -341,6 +343,7 @@ def _workers_of(pid):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["local", "dask"])
 def test_workers_exit_when_the_sweep_is_killed(tmp_path, engine):
     if engine == "dask":
@@ -354,6 +357,7 @@ def test_workers_exit_when_the_sweep_is_killed(tmp_path, engine):
     assert _wait_for(lambda: not any(_alive(w) for w in workers), 10), [w for w in workers if _alive(w)]
 
 
+@pytest.mark.slow
 def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     proc, out = _start_pool_sweep(tmp_path, samples=8, duration=60.0)
     assert _wait_for(lambda: len(read_runs(out / "runs.csv")) >= 1 or proc.poll() is not None, 120)
@@ -366,6 +370,7 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     assert _wait_for(lambda: not any(_alive(w) for w in workers), 10)
 
 
+@pytest.mark.slow
 def test_sigterm_of_run_leaves_nothing_and_exits_143(tmp_path):
     p = _study(tmp_path, duration=60000.0)
     proc = _cli("run", p, "--no-plots", cwd=tmp_path)
@@ -378,6 +383,7 @@ def test_sigterm_of_run_leaves_nothing_and_exits_143(tmp_path):
     assert sorted(x.name for x in tmp_path.iterdir()) == ["s.toml"]  # no results, no staging folder
 
 
+@pytest.mark.slow
 def test_a_killed_worker_keeps_the_finished_rows(tmp_path):
     proc, out = _start_pool_sweep(tmp_path, samples=8, duration=60.0)
     assert _wait_for(lambda: len(read_runs(out / "runs.csv")) >= 1 or proc.poll() is not None, 120)
@@ -441,6 +447,7 @@ def test_a_full_disk_during_a_sweep_is_one_line_and_no_torn_row(tmp_path, capsys
     assert text.count("\n") == 1 and text.endswith("\n")  # the header alone: nothing half-written
 
 
+@pytest.mark.slow
 def test_a_huge_grid_starts_running_at_once(tmp_path, capsys, monkeypatch):
     """100 000 scenarios: the case files are written as scenarios are submitted, not all first."""
     sweep = _sweep_file(tmp_path, samples=100)
@@ -462,6 +469,7 @@ def test_workers_has_an_upper_bound(tmp_path, capsys, n):
 
 
 # ---------------------------------------------------------------- Dask
+@pytest.mark.slow
 def test_bad_schedulers_fail_fast_in_one_line(tmp_path, capsys):
     pytest.importorskip("distributed")
     sweep = _sweep_file(tmp_path)
@@ -484,6 +492,7 @@ _PLAIN_CLIENT = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_local_dask_cluster_is_tls_and_serves_no_dashboard():
     pytest.importorskip("distributed")
     psutil = pytest.importorskip("psutil")

@@ -47,6 +47,7 @@ def test_jonswap_study_keys_and_errors(tmp_path):
         _study(tmp_path, 'spectrum = "pierson-moskowitz"\nsignificant_height_m = 1.0\npeak_period_s = 1.5')
 
 
+@pytest.mark.slow
 def test_irregular_run_reproduces_and_records_the_elevation(tmp_path):
     w = 'spectrum = "jonswap"\nsignificant_height_m = 0.3\npeak_period_s = 3.0\ndirection_deg = 90.0\nseed = 2'
     st = _study(tmp_path, w, duration=300.0)
@@ -75,6 +76,7 @@ def test_wind_on_the_beam_yaws_the_float(tmp_path):
     assert abs(calm.columns["psi_float_deg"][-1]) < 0.5 < abs(turn)
 
 
+@pytest.mark.slow
 def test_a_sea_the_plant_step_does_not_resolve_is_warned(tmp_path):
     def step_warnings(tp, dt_line=""):
         w = f'spectrum = "jonswap"\nsignificant_height_m = 0.05\npeak_period_s = {tp}\ncomponents = 25'

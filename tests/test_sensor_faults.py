@@ -128,6 +128,7 @@ def pred():
     return PredictionModel(P, env)
 
 
+@pytest.mark.compile
 def test_ekf_update_ignores_the_invalid_channels(pred):
     first = _meas(psi_float=0.0, psi_glider=0.0, r_float=0.0, r_glider=0.0, float_vn=0.3, float_ve=0.0, rudder=0.0)
     nxt = dataclasses.replace(first, t_s=1.0, psi_float=0.02, psi_glider=0.03, r_float=0.01, r_glider=0.02)
@@ -174,6 +175,7 @@ def _final_error_deg(res):
     return abs(SETPOINT_DEG - c["psi_float_deg"][-1])
 
 
+@pytest.mark.compile
 @pytest.mark.parametrize("name", ["pid-paper", "lqi", "nmpc"])
 def test_one_nan_compass_sample_is_a_counted_fault_not_a_pinned_rudder(monkeypatch, name):
     study = _default()
@@ -199,6 +201,7 @@ def test_a_bad_rudder_feedback_sample_is_a_fault_of_its_own(monkeypatch):
     assert _final_error_deg(res) < 1.0
 
 
+@pytest.mark.compile
 def test_persistent_nan_compass_fails_the_nmpc_run_naming_the_sensor_but_it_keeps_control(monkeypatch):
     study = _default()
     _inject(monkeypatch, "psi_float", start=5.0)

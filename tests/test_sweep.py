@@ -102,6 +102,7 @@ def test_runs_csv_summary_and_columns(reference):
     assert all(not r["builds"] for r in raw if r["scenario"] > 0), [r["builds"] for r in raw]
 
 
+@pytest.mark.slow
 def test_engines_give_identical_metrics(sweep_file, reference, tmp_path):
     assert _sweep(sweep_file, tmp_path / "pool", "--workers", "2") == 0
     assert _rows(tmp_path / "pool") == _rows(reference)
@@ -196,6 +197,7 @@ compile = false
 """
 
 
+@pytest.mark.slow
 def test_plant_scale_changes_the_plant_not_the_design(tmp_path):
     mis = tmp_path / "mismatch.toml"
     mis.write_text(MISMATCH)
