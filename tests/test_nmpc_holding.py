@@ -70,17 +70,15 @@ def test_scaling_the_walks_touches_only_the_disturbance_states():
 @pytest.mark.compile
 def test_holding_slows_the_walks_and_less_compass_noise_reaches_the_heading(tmp_path):
     """The walks are slowed only from 30 s after the estimate came within 2 deg (never in the
-    turn) and stay slowed while the heading holds; the float heading's p-p over the last 100 s
-    falls (2.60 -> 2.34 deg when measured) and the turn is the same (settling within 1 s)."""
+    turn) and stay slowed while the heading holds, and the turn settles.  What holding does to
+    the p-p against walks as set (2.60 -> 2.34 deg when measured) is benchmarks/rule_ablation.py's."""
     p = tmp_path / "s17-33.toml"
     p.write_text(STUDY)
     st = load_study(p)
-    held, plain = (simulate(st, spec) for spec in st.controllers)
+    held = simulate(st, st.controllers[0])  # the second entry: benchmarks/rule_ablation.py
     t, slowed = held.columns["t_s"], held.columns["disturbance_walks_slowed"]
     assert slowed[t < 30.0].max() == 0.0
     assert slowed[t > 200.0].min() == 1.0
-    assert plain.columns["disturbance_walks_slowed"].max() == 0.0
-    mh, mp = result_metrics(held)["float"], result_metrics(plain)["float"]
-    assert mh["oscillation_pp_deg"] < mp["oscillation_pp_deg"] - 0.1, (mh, mp)
-    assert mh["settling_time_s"] == pytest.approx(mp["settling_time_s"], abs=1.0)
+    mh = result_metrics(held)["float"]
+    assert mh["settling_time_s"] is not None and mh["settling_time_s"] <= st.criteria.settling_time_s
     assert math.isfinite(mh["iae_deg_s"]) and held.solver["failures"] == 0

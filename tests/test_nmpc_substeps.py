@@ -138,15 +138,14 @@ stable_substeps = false
 """
 
 
-def _adapted_and_fixed(tmp_path, text: str):
-    """Run a study's two NMPC entries (step counts adapted, then held at 2); assert that
-    held at 2 more than 1 % of the samples have no valid plan, adapted at most 1 %, and that
-    the adapted NMPC keeps control.  Returns the adapted run."""
+def _adapted(tmp_path, text: str):
+    """Run a study's first NMPC entry (step counts adapted; the second entry, held at 2, is
+    what ``benchmarks/rule_ablation.py`` compares with); assert at most 1 % of its samples
+    have no valid plan and that it keeps control.  Returns the run."""
     p = tmp_path / "study.toml"
     p.write_text(text)
     study = load_study(p)
-    adapted, fixed = (simulate(study, spec) for spec in study.controllers)
-    assert fixed.solver["failures"] > 0.01 * fixed.solver["solves"]
+    adapted = simulate(study, study.controllers[0])
     assert adapted.solver["failures"] <= 0.01 * adapted.solver["solves"], adapted.messages
     assert not result_lost_control(adapted, study.criteria)
     assert np.isfinite(adapted.columns["rudder_deg"]).all()
@@ -159,7 +158,7 @@ def test_in_a_fast_sea_the_prediction_stays_valid(tmp_path):
     """H 0.50 m (above the robustness sweep's 0.3 m), a 0.42 m/s current on the float and a
     heavier float than the model's: with two RK4 steps per second the prediction diverges
     and more than 1 % of the plans are rejected; with the counts chosen for the sea, none."""
-    assert _adapted_and_fixed(tmp_path, FAST).solver["substeps"] >= 4
+    assert _adapted(tmp_path, FAST).solver["substeps"] >= 4
 
 
 CURRENT_AT_START = """
@@ -202,7 +201,7 @@ def test_the_step_count_follows_the_plans(tmp_path):
     flows) drags the predicted glider through the water and the start-up plans diverge.
     Raised after the first such plan and lowered again once the plans allow it, the count
     keeps the failed plans to 1; held at 2, they are more than 1 %."""
-    adapted = _adapted_and_fixed(tmp_path, CURRENT_AT_START)
+    adapted = _adapted(tmp_path, CURRENT_AT_START)
     text = " ".join(adapted.messages)
     assert "RK4 steps per period of the prediction changed" in text and "(set-up 2): 3 at t = 2 s" in text
     assert adapted.solver["substeps"] == 2  # back to the set-up count once the plans allow it
