@@ -648,3 +648,21 @@ def test_every_error_crosses_a_process_boundary():
     for exc in made:
         back = pickle.loads(pickle.dumps(exc))
         assert type(back) is type(exc) and str(back) == str(exc) and vars(back) == vars(exc)
+
+
+def test_a_build_log_counts_every_fresh_build_of_one_name(tmp_path, monkeypatch):
+    """Two fresh builds of functions of one name inside ``recording_builds`` are both counted
+    (a diff of the last build time per name counted one)."""
+    import casadi as ca
+
+    from wdr_control.numerics import compile_cache
+
+    if compile_cache.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("WDR_CONTROL_CACHE", str(tmp_path / "cache"))
+    x = ca.SX.sym("x")
+    with compile_cache.recording_builds() as log:
+        for k in (2.0, 3.0):
+            compile_cache.compile_function(ca.Function("wdr_test_same_name", [x], [k * x]))
+    assert [n for n, _ in log.builds] == ["wdr_test_same_name"] * 2 and log.names == ["wdr_test_same_name"]
+    assert log.seconds > 0

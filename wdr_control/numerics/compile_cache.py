@@ -41,6 +41,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import casadi as ca
@@ -51,10 +53,40 @@ _fallback_dir: Path | None = None
 _private_dir: Path | None = None
 #: why a build failed in this process (full disk, compiler error): no further builds are tried
 _build_failed: str | None = None
-#: seconds of each fresh build in this process, by function name
+#: seconds of each fresh build in this process, by function name (the last one of a name)
 LAST_BUILD_S: dict[str, float] = {}
 #: number of fresh builds in this process, by function name
 BUILD_COUNT: dict[str, int] = {}
+
+
+class BuildLog:
+    """The fresh builds made while it was open (:func:`recording_builds`): ``(name, s)`` each,
+    several of one name counted each."""
+
+    def __init__(self):
+        self.builds: list[tuple[str, float]] = []
+
+    @property
+    def seconds(self) -> float:
+        return sum(s for _, s in self.builds)
+
+    @property
+    def names(self) -> list[str]:
+        return sorted({n for n, _ in self.builds})
+
+
+_open_logs: list[BuildLog] = []
+
+
+@contextmanager
+def recording_builds() -> Iterator[BuildLog]:
+    """``with recording_builds() as log:`` -- the fresh builds made inside the block."""
+    log = BuildLog()
+    _open_logs.append(log)
+    try:
+        yield log
+    finally:
+        _open_logs.remove(log)
 
 
 def _warn_once(key: str, text: str) -> None:
@@ -232,6 +264,8 @@ def _build(fn: ca.Function, cc: str, opt: str, lib: Path) -> None:
         os.replace(meta_part, lib.with_suffix(".json"))
     LAST_BUILD_S[name] = time.perf_counter() - t0
     BUILD_COUNT[name] = BUILD_COUNT.get(name, 0) + 1
+    for log in _open_logs:
+        log.builds.append((name, LAST_BUILD_S[name]))
     if LAST_BUILD_S[name] > 5:
         print(f"wdr-control: compiled {name} in {LAST_BUILD_S[name]:.0f} s", file=sys.stderr, flush=True)
 

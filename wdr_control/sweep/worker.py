@@ -92,7 +92,19 @@ def run_case(path: str | Path, text: str | None = None, allow_plugins: bool = Tr
 
 
 def _run(path: Path, allow_plugins: bool = True) -> list[dict[str, Any]]:
-    before = dict(compile_cache.LAST_BUILD_S)
+    with compile_cache.recording_builds() as builds:
+        rows, study = _run_controllers(path, allow_plugins)
+        reach = constant_rudder_reach(study) or {}
+    for r in rows:
+        r.update({col: reach.get(col.partition(".")[2]) for col in REACH_COLUMNS})
+        r["builds"] = " ".join(builds.names)
+        r["worker"] = os.getpid()
+    return rows
+
+
+def _run_controllers(path: Path, allow_plugins: bool) -> tuple[list[dict[str, Any]], Any]:
+    """One row per controller of the case study at ``path`` (without the reach columns), and
+    the study."""
     study = load_study(path)
     rows = []
     for spec in study.controllers:
@@ -115,13 +127,7 @@ def _run(path: Path, allow_plugins: bool = True) -> list[dict[str, Any]]:
         row["lost_control"] = verdict["lost_control"]
         row["error"] = error
         rows.append(row)
-    reach = constant_rudder_reach(study) or {}
-    built = sorted(k for k, v in compile_cache.LAST_BUILD_S.items() if before.get(k) != v)
-    for r in rows:
-        r.update({col: reach.get(col.partition(".")[2]) for col in REACH_COLUMNS})
-        r["builds"] = " ".join(built)
-        r["worker"] = os.getpid()
-    return rows
+    return rows, study
 
 
 def init_worker() -> None:

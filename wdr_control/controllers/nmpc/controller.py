@@ -110,8 +110,20 @@ class NMPC(Controller):
         self.preview_s = float(sp.preview_s) if sp is not None else 0.0
         self.i_psi = RIX["psi_F"] if self.target == "float" else RIX["psi_G"]
         self._i_r = RIX["r_F"] if self.target == "float" else RIX["r_G"]
-        P = self.P = context.params
-        t0, before = time.perf_counter(), dict(compile_cache.LAST_BUILD_S)
+        self.P = context.params
+        t0 = time.perf_counter()
+        with compile_cache.recording_builds() as builds:
+            self._build(name, context)
+        #: seconds spent setting up (includes C compilation on a cold cache)
+        self.setup_s = time.perf_counter() - t0
+        #: seconds of fresh C compilation (0 when every artefact came from the cache)
+        self.build_s = builds.seconds
+        self.reset()
+
+    def _build(self, name: str, context: ControlContext) -> None:
+        """The prediction model, the estimator, every transcription a run may use, the safe
+        controller, the planner and the rules (compiled on a cold cache)."""
+        P = self.P
         self.pred = PredictionModel(P, context.env_nominal, current_on_glider=self.current_on_glider)
         #: RK4 steps per period of the prediction and of the EKF, and the model's fastest mode
         #: in this sea (1/s; 0 when not sought)
@@ -154,11 +166,6 @@ class NMPC(Controller):
         for n in self._predictions:  # the rules' roll-outs of every count, built now too
             self._use_prediction(n)
         self._use_prediction(self._setup_substeps)
-        #: seconds spent setting up (includes C compilation on a cold cache)
-        self.setup_s = time.perf_counter() - t0
-        #: seconds of fresh C compilation (0 when every artefact came from the cache)
-        self.build_s = sum(v for k, v in compile_cache.LAST_BUILD_S.items() if before.get(k) != v)
-        self.reset()
 
     # ------------------------------------------------------------------ settings
     def _read_settings(self, r: TableReader) -> None:
