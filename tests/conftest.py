@@ -42,6 +42,22 @@ def _compiled_first(request):
         request.getfixturevalue("compiled_artifacts")
 
 
+#: a small study for file and CLI tests (regular waves, a 20-deg set point, no controllers);
+#: ``.format(name=..., duration=...)``
+SMALL_STUDY = """
+name = "{name}"
+duration_s = {duration}
+dt_s = 0.05
+[waves]
+height_m = 0.2
+length_m = 8.0
+[setpoint]
+heading_deg = 20.0
+"""
+#: the shipped paper PID as a [[controllers]] entry
+PID_PAPER_ENTRY = '[[controllers]]\nname = "pid-paper"\nconfig = "pid_paper"\n'
+
+
 def study_file(name: str):
     """Path of a shipped study."""
     return shipped_file("studies", name)

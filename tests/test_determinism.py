@@ -13,6 +13,8 @@ from wdr_control.errors import ConfigError
 from wdr_control.settings import load_study
 from wdr_control.simulation import make_controller, simulate
 
+from .test_nmpc_substeps import CURRENT_AT_START
+
 SHORT_NMPC = """
 name = "short-nmpc"
 duration_s = 40.0
@@ -103,32 +105,9 @@ def test_max_solve_ms_is_read_as_the_deadline(tmp_path):
 
 
 #: seed-13 scenario 75 of the robustness sweep, shortened: the step count is raised at t = 2 s
-RAISES_STEPS = """
-name = "current-at-start"
-duration_s = 20.0
-[waves]
-height_m = 0.242
-length_m = 16.02
-direction_deg = 26.6
-[current]
-speed_mps = 0.2104
-direction_deg = 142.8
-acts_on = "both"
-[setpoint]
-heading_deg = 180.0
-[sensors]
-heading_std_deg = 0.267
-yaw_rate_std_deg_s = 0.564
-gps_velocity_std_mps = 0.0381
-seed = 637145
-[plant.scale]
-"hydro.float.surge_quadratic_nsspmm" = 1.0875
-"rudder.lift_slope_per_rad" = 1.2817
-"vehicle.yaw_inertia_float_kgm2" = 1.1824
-[[controllers]]
-name = "nmpc"
-config = "nmpc"
-"""
+RAISES_STEPS = CURRENT_AT_START.replace("duration_s = 300.0", "duration_s = 20.0").split("[[controllers]]")[0] + (
+    '[[controllers]]\nname = "nmpc"\nconfig = "nmpc"\n'
+)
 
 
 @pytest.mark.slow

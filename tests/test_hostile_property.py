@@ -30,6 +30,8 @@ from wdr_control.errors import ConfigError, WdrControlError
 from wdr_control.settings import load_model_file, load_study, shipped_file
 from wdr_control.settings.sweep_file import load_sweep
 
+from .conftest import SMALL_STUDY
+
 #: generated files per kind in the suite (benchmarks/fuzz_hostile.py takes more)
 EXAMPLES = {"study": 350, "model": 500, "controller": 300, "sweep": 400}
 #: longest an example may take (s) before it counts as a hang
@@ -305,18 +307,7 @@ def check_model(data: bytes, folder: Path) -> str:
     return "accepted"
 
 
-CONTROLLER_STUDY = """name = "c"
-duration_s = 2.0
-dt_s = 0.05
-[waves]
-height_m = 0.2
-length_m = 8.0
-[setpoint]
-heading_deg = 20.0
-[[controllers]]
-name = "c"
-config = "ctl.toml"
-"""
+CONTROLLER_STUDY = SMALL_STUDY.format(name="c", duration=2.0) + '[[controllers]]\nname = "c"\nconfig = "ctl.toml"\n'
 
 
 def check_controller(data: bytes, folder: Path) -> str:

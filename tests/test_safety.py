@@ -17,19 +17,9 @@ from wdr_control.cli import main
 from wdr_control.numerics import compile_cache
 from wdr_control.output.folders import MARKER
 
-PID_STUDY = """
-name = "{name}"
-duration_s = {duration}
-dt_s = 0.05
-[waves]
-height_m = 0.2
-length_m = 8.0
-[setpoint]
-heading_deg = 20.0
-[[controllers]]
-name = "pid-paper"
-config = "pid_paper"
-"""
+from .conftest import PID_PAPER_ENTRY, SMALL_STUDY
+
+PID_STUDY = SMALL_STUDY + PID_PAPER_ENTRY
 
 
 def _study(tmp_path, name="s", duration=5.0, extra="", fname=None):

@@ -17,19 +17,9 @@ import pytest
 from wdr_control.cli import main
 from wdr_control.numerics import compile_cache, memo
 
-PID_STUDY = """
-name = "{name}"
-duration_s = 5.0
-dt_s = 0.05
-[waves]
-height_m = 0.2
-length_m = 8.0
-[setpoint]
-heading_deg = 20.0
-[[controllers]]
-name = "pid-paper"
-config = "pid_paper"
-"""
+from .conftest import PID_PAPER_ENTRY, SMALL_STUDY
+
+PID_STUDY = SMALL_STUDY.replace("{duration}", "5.0") + PID_PAPER_ENTRY
 
 PLUGIN = '[[controllers]]\nname = "x"\ntype = "python"\nclass = "evil:Evil"\n'
 

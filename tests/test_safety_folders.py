@@ -23,16 +23,9 @@ from wdr_control.output.folders import LOCK, MARKER
 from wdr_control.sweep import read_runs
 from wdr_control.sweep.run import STOP_AFTER_ENV
 
-STUDY = """
-name = "{name}"
-duration_s = {duration}
-dt_s = 0.05
-[waves]
-height_m = 0.2
-length_m = 8.0
-[setpoint]
-heading_deg = 20.0
-"""
+from .conftest import SMALL_STUDY
+
+STUDY = SMALL_STUDY
 PID = '[[controllers]]\nname = "{name}"\nconfig = "pid_paper"\n'
 
 
