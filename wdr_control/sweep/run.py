@@ -321,41 +321,33 @@ def run_sweep(
     controllers = spec_controllers(spec)
     if not controllers:
         raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
+    where = _Engine(engine, workers, given_workers, scheduler, dashboard, allow_plugins)
     with results_folder(out if out else Path("results") / spec.name, "sweep", force) as held:
-        return _run_sweep(
-            spec,
-            held,
-            workers,
-            given_workers,
-            engine,
-            scheduler,
-            resume,
-            plots,
-            log,
-            progress,
-            controllers,
-            dashboard,
-            resume_options,
-            allow_plugins,
-        )
+        return _run_sweep(spec, held, where, resume, plots, log, progress, controllers, resume_options)
 
 
-def _run_sweep(
-    spec,
-    out,
-    workers,
-    given_workers,
-    engine,
-    scheduler,
-    resume,
-    plots,
-    log,
-    progress,
-    controllers,
-    dashboard,
-    options,
-    allow_plugins,
-) -> SweepResult:
+@dataclass(frozen=True)
+class _Engine:
+    """Where a sweep's scenarios run (:func:`run_sweep`'s engine options, checked)."""
+
+    name: str
+    workers: int
+    given_workers: int | None
+    scheduler: str | None
+    dashboard: bool
+    allow_plugins: bool
+
+    def stream(self, jobs: Iterator[tuple[int, Path]]) -> Iterator[tuple[int, list[dict]]]:
+        """``(index, rows)`` of each scenario as it finishes."""
+        if self.name == "dask":
+            return run_dask(jobs, self.workers, self.scheduler, self.dashboard, self.allow_plugins)
+        if self.workers == 1:
+            return run_inline(jobs, self.allow_plugins)
+        return run_local(jobs, self.workers, self.allow_plugins)
+
+
+def _run_sweep(spec, out, where: _Engine, resume, plots, log, progress, controllers, options) -> SweepResult:
+    engine, workers, scheduler = where.name, where.workers, where.scheduler
     cols = columns(spec)
     runs = out / "runs.csv"
     meta = out / "sweep.json"
@@ -408,19 +400,14 @@ def _run_sweep(
         f"({len(done)} done, {len(todo)} to run) on {engine}"
         f"{'' if engine == 'dask' and scheduler else f' with {workers} worker(s)'}"
     )
-    hint = resume_command(spec, out, given_workers, engine, scheduler, options)
+    hint = resume_command(spec, out, where.given_workers, engine, scheduler, options)
     stop_after = int(os.environ.get(STOP_AFTER_ENV, "0") or 0)
     t0 = time.perf_counter()
     bar = _bar(len(todo), spec.name, progress)
     ran = 0
     stream = None
     try:
-        if engine == "dask":
-            stream = run_dask(jobs(), workers, scheduler, dashboard, allow_plugins)
-        elif workers == 1:
-            stream = run_inline(jobs(), allow_plugins)
-        else:
-            stream = run_local(jobs(), workers, allow_plugins)
+        stream = where.stream(jobs())
         for index, rows in stream:
             for r in rows:
                 r["scenario"] = index
