@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -75,13 +76,30 @@ class Setpoint:
 
     def preview(self, times_s: Sequence[float]) -> np.ndarray:
         """Set points (rad) in force at the times ``times_s`` (s): the schedule itself."""
-        return np.array([self.at(t) for t in times_s])
+        return self._at_many(np.asarray(times_s, dtype=float))
 
     def known(self, t_now_s: float, times_s: Sequence[float]) -> np.ndarray:
         """Set points (rad) at future times (s) as a controller knows them at ``t_now_s``:
         the schedule up to ``t_now_s + preview_s``, held after that."""
         horizon = t_now_s + self.preview_s
-        return np.array([self.at(min(t, horizon)) for t in times_s])
+        times = np.asarray(times_s, dtype=float)
+        return self._at_many(np.where(times > horizon, horizon, times))
+
+    @cached_property
+    def _starts_values(self) -> tuple[np.ndarray, np.ndarray]:
+        """(running maximum of the start times (s), headings (rad)) of the schedule."""
+        t0 = np.maximum.accumulate(np.array([t for t, _ in self.schedule], dtype=float))
+        return t0, np.array([h for _, h in self.schedule], dtype=float)
+
+    def _at_many(self, times_s: np.ndarray) -> np.ndarray:
+        """:meth:`at` of every entry of ``times_s`` (s) by one ``searchsorted``: the entry in
+        force is the last of the leading run of entries that have started (``t_s + 1e-9 >=
+        t0``), i.e. the last whose running maximum of start times has (so also for an unsorted
+        schedule); when none has, or ``t_s`` is NaN, the first."""
+        starts, values = self._starts_values
+        x = times_s + 1e-9
+        i = np.searchsorted(starts, x, side="right") - 1
+        return values[np.where((i < 0) | np.isnan(x), 0, i)]
 
     def change_times(self) -> list[float]:
         """Times (s) at which the set point changes (the first is the start)."""
