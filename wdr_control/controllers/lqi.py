@@ -39,10 +39,9 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..linear.loops import loop_margins
-from ..linear.trim import trim
 from ..settings.toml_reader import TableReader
 from .base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
-from .lqi_design import LQIWeights, design_lqi
+from .lqi_design import LQIWeights, nominal_design
 from .sensor_gate import SensorGate
 
 
@@ -72,7 +71,7 @@ class LQI(Controller):
         P = context.params
         controlled = "psi_F" if self.target == "float" else "psi_G"
         try:
-            self.design = design_lqi(trim(P, context.env_nominal, 0.0), self.period_s, w, controlled)
+            self.design = nominal_design(P, context.env_nominal, self.period_s, w, controlled)
         except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
             raise ConfigError(
                 context.source, None, f"the LQI design has no solution for these weights and period ({exc})"

@@ -26,7 +26,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..linear.linearize import LATERAL_STATES, OUTPUTS, lateral_model
-from ..linear.trim import Trim
+from ..linear.trim import Trim, trim
+from ..model import ModelParams
+from ..numerics.memo import memo
 
 
 @dataclass(frozen=True)
@@ -163,3 +165,22 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "ps
         S=np.asarray(S),
         r_rudder=w.r_rudder,
     )
+
+
+@memo(16)
+def _nominal_design(
+    params: ModelParams, env_nominal: tuple[float, ...], period_s: float, w: LQIWeights, controlled: str
+) -> LQIDesign:
+    design = design_lqi(trim(params, np.array(env_nominal), 0.0), period_s, w, controlled)
+    for v in vars(design).values():  # shared by every controller of this key: read-only
+        if isinstance(v, np.ndarray):
+            v.flags.writeable = False
+    return design
+
+
+def nominal_design(params: ModelParams, env_nominal, period_s: float, w: LQIWeights, controlled: str) -> LQIDesign:
+    """:func:`design_lqi` at the straight-running, current-free trim of the design model
+    ``params`` in the environment ``env_nominal`` (ENV_NAMES: the trim depends on the waves'
+    thrust), memoised in the process (its arrays read-only)."""
+    env = tuple(float(x) for x in np.asarray(env_nominal, dtype=float).ravel())
+    return _nominal_design(params, env, float(period_s), w, controlled)

@@ -152,6 +152,39 @@ class EKFSettings:
 EKF_SUBSTEPS = 4
 
 
+def ekf_functions(
+    pred: PredictionModel, period_s: float, substeps: int = EKF_SUBSTEPS, compile: bool = True
+) -> tuple[ca.Function, ca.Function]:
+    """The filter's functions (compiled to C when ``compile``): ``predict (z, delta, cmd, env)
+    -> (z_next, F)`` over ``period_s`` s in ``substeps`` RK4 steps and ``meas (z, delta, env)
+    -> (y, H)``; they depend on the design model of ``pred`` only (not on its
+    ``env_nominal``)."""
+    Ts, ne = float(period_s), len(pred.env_nominal)
+    # one actuator sub-step as an SX function; the period is an MX chain of calls to it
+    # (small generated code), its Jacobian by AD through those calls
+    h = Ts / substeps
+    zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", ne)
+    q = _inputs(zs, es)
+    xs1, ds1 = pred.step_actuator(zs[IX], ds, cs, q.current, h, 1, q.env, q.yaw_bias, q.gain, q.float_yaw_gain)
+    sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[ID]), ds1])
+    z = ca.MX.sym("z", NZ)
+    d = ca.MX.sym("delta")
+    cmd = ca.MX.sym("cmd")
+    e = ca.MX.sym("env", ne)
+    zk, dk = z, d
+    for _ in range(substeps):
+        zk, dk = sub(zk, dk, cmd, e)
+    F = ca.jacobian(zk, z)
+    fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
+    zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", ne)
+    qh = _inputs(zh, eh)
+    y = pred.h(zh[IX], dh, qh.current, qh.env)
+    H = ca.jacobian(y, zh)
+    hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
+    predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
+    return predict, compile_function(hn) if compile else hn
+
+
 class CurrentEKF:
     """EKF on the prediction model augmented with the current and the yaw biases.
 
@@ -166,36 +199,15 @@ class CurrentEKF:
         settings: EKFSettings | None = None,
         substeps: int = EKF_SUBSTEPS,
         compile: bool = True,
+        functions: tuple[ca.Function, ca.Function] | None = None,
     ):
         self.pred = pred
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
         self.env = np.asarray(pred.env_nominal, float)
-        # one actuator sub-step as an SX function; the period is an MX chain of calls to it
-        # (small generated code), its Jacobian by AD through those calls
-        h = self.Ts / substeps
-        zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
-        q = _inputs(zs, es)
-        xs1, ds1 = pred.step_actuator(zs[IX], ds, cs, q.current, h, 1, q.env, q.yaw_bias, q.gain, q.float_yaw_gain)
-        sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[ID]), ds1])
-        z = ca.MX.sym("z", NZ)
-        d = ca.MX.sym("delta")
-        cmd = ca.MX.sym("cmd")
-        e = ca.MX.sym("env", len(self.env))
-        zk, dk = z, d
-        for _ in range(substeps):
-            zk, dk = sub(zk, dk, cmd, e)
-        F = ca.jacobian(zk, z)
-        fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
-        zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
-        qh = _inputs(zh, eh)
-        y = pred.h(zh[IX], dh, qh.current, qh.env)
-        H = ca.jacobian(y, zh)
-        hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
         self._Qd_full = self._Qd.copy()
-        self._predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
-        self._meas = compile_function(hn) if compile else hn
+        self._predict, self._meas = functions or ekf_functions(pred, self.Ts, substeps, compile)
         s = self.s
         sd = (
             [max(s.heading_std, s.heading_std_floor)] * 2
@@ -373,11 +385,13 @@ def make_estimator(
     settings: EKFSettings | None = None,
     compile: bool = True,
     substeps: int = EKF_SUBSTEPS,
+    functions: tuple[ca.Function, ca.Function] | None = None,
 ):
-    """``"ekf"`` -> :class:`CurrentEKF` (``substeps`` RK4 steps per period), ``"oracle"`` ->
+    """``"ekf"`` -> :class:`CurrentEKF` (``substeps`` RK4 steps per period; ``functions``: its
+    :func:`ekf_functions` when the caller has them already), ``"oracle"`` ->
     :class:`OracleEstimator`."""
     if kind == "ekf":
-        return CurrentEKF(pred, period_s, settings, substeps=substeps, compile=compile)
+        return CurrentEKF(pred, period_s, settings, substeps=substeps, compile=compile, functions=functions)
     if kind == "oracle":
         return OracleEstimator()
     raise ValueError(f"unknown estimator {kind!r} (expected 'ekf' or 'oracle')")

@@ -109,6 +109,12 @@ def condensed_qp_function(ms: MultipleShooting, levenberg: float) -> ca.Function
     )
 
 
+def condensed_qp_data(ms: MultipleShooting, levenberg: float, compile: bool = True) -> ca.Function:
+    """:func:`condensed_qp_function`, compiled to C when ``compile`` (on-disk cache)."""
+    fn = condensed_qp_function(ms, levenberg)
+    return compile_function(fn, opt="-O1") if compile else fn
+
+
 class CondensedRTI:
     """Gauss-Newton SQP steps on the condensed QP with DAQP (see the module docstring).
 
@@ -121,13 +127,21 @@ class CondensedRTI:
         Compile the QP data to C (on-disk cache).
     qp_solver : str
         CasADi conic plugin for the dense QP ("daqp"; "qpoases" also works).
+    qp_data : casadi.Function, optional
+        :func:`condensed_qp_data` of these arguments, when the caller has it already.
     """
 
-    def __init__(self, ms: MultipleShooting, levenberg: float, compile: bool = True, qp_solver: str = "daqp"):
+    def __init__(
+        self,
+        ms: MultipleShooting,
+        levenberg: float,
+        compile: bool = True,
+        qp_solver: str = "daqp",
+        qp_data: ca.Function | None = None,
+    ):
         self.ms = ms
         N, nx = ms.N, ms.nx
-        fn = condensed_qp_function(ms, levenberg)
-        self.qp_data = compile_function(fn, opt="-O1") if compile else fn
+        self.qp_data = qp_data if qp_data is not None else condensed_qp_data(ms, levenberg, compile)
         self.qp_solver_name = qp_solver
         dmove = ca.sparsify(ca.DM.eye(N) - ca.DM(np.eye(N, k=-1)))  # D_k - D_{k-1}
         opts = {"error_on_fail": False}

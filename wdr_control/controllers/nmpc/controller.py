@@ -26,13 +26,14 @@ from typing import Protocol
 
 import numpy as np
 
-from ...estimation import RIX, PredictionModel, make_estimator
+from ...estimation import RIX, make_estimator
 from ...estimation.stiffness import fastest_mode_along
 from ...numerics import compile_cache
 from ...settings.toml_reader import TableReader
 from ..base import ControlContext, Controller, Measurement, Setpoint, StatField
 from ..lqi import LQI
 from ..sensor_gate import SensorGate
+from . import memo
 from .condensed import CondensedRTI
 from .ekf_settings import read_ekf_settings
 from .planner import STATE_ENVELOPE, Planner, PlanStatus
@@ -124,7 +125,9 @@ class NMPC(Controller):
         """The prediction model, the estimator, every transcription a run may use, the safe
         controller, the planner and the rules (compiled on a cold cache)."""
         P = self.P
-        self.pred = PredictionModel(P, context.env_nominal, current_on_glider=self.current_on_glider)
+        # the CasADi graphs and compiled functions come from the process's memo (.memo): they
+        # depend on the design model and the settings only; this controller's sea is its own
+        self.pred = memo.prediction_model(P, context.env_nominal, self.current_on_glider)
         #: RK4 steps per period of the prediction and of the EKF, and the model's fastest mode
         #: in this sea (1/s; 0 when not sought)
         self.substeps, self.ekf_substeps, self.fastest_mode = setup_counts(
@@ -137,6 +140,11 @@ class NMPC(Controller):
             self.ekf,
             compile=self.use_compile,
             substeps=self.ekf_substeps,
+            functions=(
+                memo.ekf_functions(P, self.period_s, self.ekf_substeps, self.use_compile)
+                if self.estimator_kind == "ekf"
+                else None
+            ),
         )
         self._weights = CostWeights(self.w_h, self.w_dd, self.w_d, self.w_r, self.w_hT, self.w_rT)
         self._limits = RudderLimits(P.rudder_max, P.rudder_rate_max * self.period_s)
@@ -156,8 +164,8 @@ class NMPC(Controller):
             ms, qp, self.initial_iterations, self.sqp_iterations, self.limit_tol, self.backup.feedback
         )
         self.rules = Supervisor(
-            TurnRule(self.turn_settings, ms, self.i_psi),
-            ProgressRule(self.progress_settings, ms, self.i_psi),
+            TurnRule(self.turn_settings, ms, self.i_psi, compile=self.use_compile),
+            ProgressRule(self.progress_settings, ms, self.i_psi, compile=self.use_compile),
             HoldingRule(self.holding_settings),
             SafeHandover(self.handover_settings),
             step_count,
@@ -205,13 +213,15 @@ class NMPC(Controller):
 
     # --------------------------------------------------------------- predictions
     def _make_prediction(self, substeps: int) -> tuple[MultipleShooting, object]:
-        """The transcription with ``substeps`` RK4 steps per period and its solver (compiled
-        on first use, cached on disk)."""
-        ms = MultipleShooting(
-            self.pred, self.N, self.period_s, substeps, self.i_psi, self._i_r, self._weights, self._limits
+        """The transcription with ``substeps`` RK4 steps per period (shared within the
+        process, :func:`.memo.transcription`) and this controller's own solver on it (its
+        compiled QP data memoised too; compiled on first use, cached on disk)."""
+        ms = memo.transcription(
+            self.P, self.N, self.period_s, substeps, self.i_psi, self._i_r, self._weights, self._limits
         )
         if self.solver == "rti":
-            qp = CondensedRTI(ms, self.levenberg, self.use_compile, self.qp_solver_name)
+            data = memo.condensed_data(ms, self.levenberg, self.use_compile)
+            qp = CondensedRTI(ms, self.levenberg, self.use_compile, self.qp_solver_name, qp_data=data)
             qp.feasibility_tol = self.limit_tol
         elif self.solver == "rti-qrqp":
             qp = RTISolver(ms, self.levenberg, self.use_compile)

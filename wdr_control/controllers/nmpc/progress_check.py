@@ -17,7 +17,8 @@ When the roll-out says the error fell by more than ``tolerance`` while the headi
 from the set point by more than ``tolerance``, at ``in_a_row`` checks in a row, the model has
 the rudder's effect wrong: the caller then resets the estimator's model-error states to their
 priors (``CurrentEKF.reset_model_errors``) and starts the plan cold.  The history restarts with
-every new set point, so a window never spans a set-point change.
+every new set point, so a window never spans a set-point change.  The roll-out runs on
+compiled C (``compile``; :func:`.memo.compiled_rollout`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import numpy as np
 
 from ...estimation.disturbances import ModelInputs
 from ...numerics.angles import wrap_pi
+from .memo import compiled_rollout
 from .transcription import MultipleShooting
 
 
@@ -63,12 +65,21 @@ class ProgressCheck:
         Change of |error| (rad) that counts as progress (or its opposite).
     in_a_row : int
         Disagreeing checks in a row that make a verdict.
+    compile : bool
+        Roll out on compiled C (else the CasADi virtual machine).
     """
 
     def __init__(
-        self, ms: MultipleShooting, i_psi: int, window_s: float, every_s: float, tolerance: float, in_a_row: int = 2
+        self,
+        ms: MultipleShooting,
+        i_psi: int,
+        window_s: float,
+        every_s: float,
+        tolerance: float,
+        in_a_row: int = 2,
+        compile: bool = False,
     ):
-        self.i_psi, self.tolerance, self.in_a_row = i_psi, tolerance, in_a_row
+        self.i_psi, self.tolerance, self.in_a_row, self.compile = i_psi, tolerance, in_a_row, compile
         self.steps = max(1, round(window_s / ms.Ts))
         self.every = max(1, round(every_s / ms.Ts))
         self.use(ms)
@@ -78,7 +89,7 @@ class ProgressCheck:
     def use(self, ms: MultipleShooting) -> None:
         """Roll out with the shooting interval of ``ms`` (the same period) from now on; the
         history is kept."""
-        self._roll = ms.interval_rollout("nmpc_progress_rollout", self.steps)
+        self._roll = compiled_rollout(ms, "nmpc_progress_rollout", self.steps, self.compile)
 
     def reset(self) -> None:
         """Forget the history (a new set point, or after a verdict)."""

@@ -8,7 +8,8 @@ much slower.  The NMPC's horizon (40 s) is shorter than such a turn, so its plan
 and yaw biases) out over ``lookahead_s`` with the rudder driven at the move limit to full
 deflection, once to each side, and reports when each roll-out first comes within ``tolerance``
 of the set point and which way round it went.  It uses no information the other controllers
-lack.
+lack.  The roll-outs run on compiled C (``compile``; :func:`.memo.compiled_rollout`, the
+same operations as the CasADi virtual machine's, ``tests/test_setup_memo.py``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 
 from ...estimation.disturbances import ModelInputs
 from ...numerics.angles import wrap_pi
+from .memo import compiled_rollout
 from .transcription import MultipleShooting
 
 
@@ -33,17 +35,19 @@ class TurnDirection:
         Reduced-state index of the controlled heading.
     lookahead_s : float
         Length of the roll-outs (s).
+    compile : bool
+        Roll out on compiled C (else the CasADi virtual machine).
     """
 
-    def __init__(self, ms: MultipleShooting, i_psi: int, lookahead_s: float):
-        self.i_psi = i_psi
+    def __init__(self, ms: MultipleShooting, i_psi: int, lookahead_s: float, compile: bool = False):
+        self.i_psi, self.compile = i_psi, compile
         self.steps = max(1, round(lookahead_s / ms.Ts))
         self.use(ms)
 
     def use(self, ms: MultipleShooting) -> None:
         """Roll out with the shooting interval of ``ms`` (the same period) from now on."""
         self.ms = ms
-        self._roll = ms.interval_rollout("nmpc_turn_rollout", self.steps)
+        self._roll = compiled_rollout(ms, "nmpc_turn_rollout", self.steps, self.compile)
 
     def headings(self, x0, d_meas: float, full: float, inputs: ModelInputs) -> np.ndarray:
         """Controlled heading (rad, unwrapped) after each period of the roll-out with the

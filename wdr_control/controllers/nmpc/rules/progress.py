@@ -54,9 +54,10 @@ class ProgressSettings:
 class ProgressRule:
     """See the module docstring."""
 
-    def __init__(self, settings: ProgressSettings, ms: MultipleShooting, i_psi: int):
+    def __init__(self, settings: ProgressSettings, ms: MultipleShooting, i_psi: int, compile: bool = False):
         self.s = settings
-        self.check = ProgressCheck(ms, i_psi, settings.window_s, settings.every_s, math.radians(settings.tolerance_deg))
+        tol = math.radians(settings.tolerance_deg)
+        self.check = ProgressCheck(ms, i_psi, settings.window_s, settings.every_s, tol, compile=compile)
         self.reset()
 
     @property

@@ -87,12 +87,14 @@ class TurnRule:
         The prediction (its period, horizon, rudder limits, shooting interval).
     i_psi : int
         Reduced-state index of the controlled heading.
+    compile : bool
+        Roll out on compiled C (:class:`~..turn_direction.TurnDirection`).
     """
 
-    def __init__(self, settings: TurnSettings, ms: MultipleShooting, i_psi: int):
+    def __init__(self, settings: TurnSettings, ms: MultipleShooting, i_psi: int, compile: bool = False):
         self.s = settings
         self.way = WayRound(settings.way)
-        self.rollouts = TurnDirection(ms, i_psi, settings.lookahead_s)
+        self.rollouts = TurnDirection(ms, i_psi, settings.lookahead_s, compile)
         self.Ts, self.horizon_s = ms.Ts, ms.N * ms.Ts
         self.reset()
 
