@@ -144,3 +144,19 @@ def test_the_lqi_design_is_memoised_per_model_sea_and_setting(study):
     P2 = dataclasses.replace(P, rudder_arm=P.rudder_arm * 1.1)
     d2 = nominal_design(P2, env, 1.0, w, "psi_F")
     assert d2 is not d and not np.array_equal(d2.Kx, d.Kx)
+
+
+def test_the_remembered_fastest_mode_is_the_fresh_one(study):
+    """The step-count rule's fastest mode from the memo (design model, sea) equals the roll-outs
+    on a fresh prediction model; another sea is another entry."""
+    from wdr_control.controllers.nmpc.rules.step_count import StepCountSettings, setup_counts
+    from wdr_control.estimation.stiffness import fastest_mode
+
+    P, env = study.model, study_envs(study)[1]
+    fresh = PredictionModel(P, env, 0.5)
+    counts = setup_counts(memo.prediction_model(P, env, 0.5), 1.0, 2, StepCountSettings(), P.rudder_max, "")
+    assert counts[2] == fastest_mode(fresh, fresh.env_nominal, P.rudder_max)
+    rougher = env.copy()
+    rougher[ENV_IX["wave_amp_m"]] *= 1.5
+    other = setup_counts(memo.prediction_model(P, rougher, 0.5), 1.0, 2, StepCountSettings(), P.rudder_max, "")
+    assert other[2] != counts[2]

@@ -20,8 +20,10 @@ import numpy as np
 
 from ....estimation import EKF_SUBSTEPS, PredictionModel
 from ....estimation.stiffness import fastest_mode
+from ....numerics.memo import memo
 from ....numerics.rk4 import rk4_stable_substeps
 from ....settings.toml_reader import TableReader
+from ..memo import design_prediction
 from .keys import RuleKeys
 
 #: the fastest mode is taken this many times faster than found when a count is chosen
@@ -57,7 +59,7 @@ def setup_counts(
     :data:`MARGIN` times faster, at most ``max_substeps``; unchanged when the rule is off."""
     if not settings.stable:
         return substeps, EKF_SUBSTEPS, 0j
-    lam = fastest_mode(pred, pred.env_nominal, rudder_max)
+    lam = _fastest_mode(pred.params, tuple(float(v) for v in pred.env_nominal), float(rudder_max))
     need = rk4_stable_substeps([lam], period_s, MARGIN, substeps, 1000)
     if need > settings.max_substeps:
         warnings.warn(
@@ -68,6 +70,14 @@ def setup_counts(
         )
     n_ekf = rk4_stable_substeps([lam], period_s, MARGIN, EKF_SUBSTEPS, 1000)
     return min(need, settings.max_substeps), n_ekf, lam
+
+
+@memo(32)
+def _fastest_mode(params, env: tuple[float, ...], rudder_max: float) -> complex:
+    """:func:`fastest_mode` of the design model ``params`` in the sea ``env`` (ENV_NAMES),
+    remembered in the process (the roll-outs are the set-up's largest cost in a sea seen
+    before: a study's second NMPC entry, a repeated run)."""
+    return fastest_mode(design_prediction(params), np.array(env), rudder_max)
 
 
 class StepCountRule:
