@@ -105,8 +105,13 @@ print(json.dumps({"scenario_cpu_s": cpu, "nmpc_setup_cpu_s": [s for t, s in setu
 
 
 def _run(tree: Path, code: str, *args: str) -> dict:
+    """``code`` in a subprocess on the package of ``tree`` (run in that folder: ``python -c``
+    puts the working folder first on the path)."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    out = subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True, text=True, check=True)
+    code = f"import wdr_control; assert wdr_control.__file__.startswith({str(tree) + os.sep!r})\n" + code
+    out = subprocess.run(
+        [sys.executable, "-c", code, *args], env=env, cwd=tree, capture_output=True, text=True, check=True
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
