@@ -100,8 +100,8 @@ def test_the_compile_environment_is_part_of_the_key(study, monkeypatch):
     P = study.model
     ms = memo.transcription(P, 5, 1.0, 2, 2, 8, W, RudderLimits(P.rudder_max, P.rudder_rate_max))
     monkeypatch.setenv("WDR_CONTROL_NO_COMPILE", "1")
-    vm = memo.compiled_rollout(ms, "nmpc_turn_rollout", 3, True)
-    assert vm.class_name() != "External"
+    memo.compiled_rollout(ms, "nmpc_turn_rollout", 3, True)
+    assert memo._compiled_interval(ms, memo.compile_key(True)) is ms.interval  # not compiled
     assert memo.compiled_rollout(ms, "nmpc_turn_rollout", 3, False) is ms.interval_rollout("nmpc_turn_rollout", 3)
     monkeypatch.delenv("WDR_CONTROL_NO_COMPILE")
     assert memo.compile_key(True) != ("1",) and memo.compile_key(False) == (False,)
@@ -111,22 +111,31 @@ def test_the_compile_environment_is_part_of_the_key(study, monkeypatch):
 
 @pytest.mark.compile
 def test_compiled_rollouts_equal_the_virtual_machine_bit_for_bit(compiled_artifacts):
-    """Every step count's turn (200 periods) and progress (20) roll-out, random inputs."""
+    """The set-up count's turn (200 periods) and progress (20) roll-outs run compiled, the raised
+    counts' on the virtual machine; compiled equals the virtual machine on random inputs."""
     ctl = compiled_artifacts
+    ctl.reset()
+    key = memo.compile_key(True)
+    setup_ms = ctl._predictions[ctl._setup_substeps][0]
+    turn, progress = ctl.rules.turn.rollouts, ctl.rules.progress.check
+    assert turn._roll is memo._compiled_rollout(setup_ms, "nmpc_turn_rollout", turn.steps, key)
+    assert progress._roll is memo._compiled_rollout(setup_ms, "nmpc_progress_rollout", progress.steps, key)
+    assert memo._compiled_interval(setup_ms, key).class_name() == "External"
+    ctl._use_prediction(ctl._setup_substeps + 1)
+    raised = ctl._predictions[ctl._setup_substeps + 1][0]
+    assert turn._roll is raised.interval_rollout("nmpc_turn_rollout", turn.steps)
+    ctl.reset()
     rng = np.random.default_rng(7)
     env = ctl.pred.env_nominal
-    for ms, _ in ctl._predictions.values():
-        for name, steps in (("nmpc_turn_rollout", ctl.rules.turn.rollouts.steps), ("nmpc_progress_rollout", 20)):
-            compiled = memo.compiled_rollout(ms, name, steps, True)
-            assert compiled.class_name() == "External"
-            vm = ms.interval_rollout(name, steps)
-            for _ in range(3):
-                x0 = rng.normal(size=10) * 0.05
-                x0[4] = 0.4
-                d1 = rng.uniform(-0.6, 0.6, steps)
-                d0 = np.concatenate([[0.1], d1[:-1]])
-                args = (x0, d0, d1, rng.normal(size=2) * 0.2, rng.normal(size=3) * [1e-3, 1e-3, 0.1], env)
-                assert np.array_equal(np.array(compiled(*args)), np.array(vm(*args)), equal_nan=True)
+    for name, steps in (("nmpc_turn_rollout", turn.steps), ("nmpc_progress_rollout", progress.steps)):
+        compiled, vm = memo.compiled_rollout(setup_ms, name, steps, True), setup_ms.interval_rollout(name, steps)
+        for _ in range(5):
+            x0 = rng.normal(size=10) * 0.05
+            x0[4] = 0.4
+            d1 = rng.uniform(-0.6, 0.6, steps)
+            d0 = np.concatenate([[0.1], d1[:-1]])
+            args = (x0, d0, d1, rng.normal(size=2) * 0.2, rng.normal(size=3) * [1e-3, 1e-3, 0.1], env)
+            assert np.array_equal(np.array(compiled(*args)), np.array(vm(*args)), equal_nan=True)
 
 
 def test_the_lqi_design_is_memoised_per_model_sea_and_setting(study):

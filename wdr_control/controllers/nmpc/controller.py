@@ -235,8 +235,12 @@ class NMPC(Controller):
         self.substeps = substeps
         ms, qp = self._predictions[substeps]
         self.planner.use(ms, qp)
-        self.rules.turn.use(ms)
-        self.rules.progress.use(ms)
+        # the rules' roll-outs on compiled C at the set-up count (the count of nearly every
+        # sample; bit-identical to the virtual machine, which the raised counts use: each
+        # compiled interval costs 3-12 s of a cold build)
+        compiled = self.use_compile and substeps == self._setup_substeps
+        self.rules.turn.use(ms, compiled)
+        self.rules.progress.use(ms, compiled)
 
     @property
     def _setup_substeps(self) -> int:

@@ -14,7 +14,8 @@ compiled code and load it again.  Here each such *immutable* builder is memoised
 * :func:`transcription`: the multiple-shooting transcription per (design model, horizon,
   period, RK4 steps, controlled heading, weights, rudder limits);
 * :func:`condensed_data`, :func:`ekf_functions`, :func:`compiled_rollout`: the compiled C
-  functions of the condensed QP, the EKF and the rules' roll-outs.
+  functions of the condensed QP, the EKF and the rules' roll-outs (accumulated calls of the
+  compiled shooting interval: one build per transcription serves every roll-out).
 
 Mutable state is never shared: each controller gets its own solver (its buffers), estimator
 (``z``, ``P``), planner and rules; only Functions and transcriptions (whose lazily built
@@ -106,14 +107,20 @@ def ekf_functions(params: ModelParams, period_s: float, substeps: int, compile: 
     return _ekf_functions_memo(params, float(period_s), int(substeps), bool(compile), compile_key(compile))
 
 
+@memo(32)
+def _compiled_interval(ms: MultipleShooting, key: tuple) -> ca.Function:
+    return compile_cache.compile_function(ms.interval, opt="-O1")
+
+
 @memo(64)
 def _compiled_rollout(ms: MultipleShooting, name: str, steps: int, key: tuple) -> ca.Function:
-    return compile_cache.compile_function(ms.interval_rollout(name, steps), opt="-O1")
+    return _compiled_interval(ms, key).mapaccum(name, steps)
 
 
 def compiled_rollout(ms, name: str, steps: int, compile: bool) -> ca.Function:
     """``ms.interval_rollout(name, steps)`` (the shooting interval accumulated over ``steps``
-    periods), compiled to C when ``compile`` (the CasADi virtual machine otherwise)."""
+    periods), on the compiled interval when ``compile`` (one C build per transcription for
+    every roll-out of it; the CasADi virtual machine otherwise)."""
     if not compile:
         return ms.interval_rollout(name, steps)
     return _compiled_rollout(ms, name, int(steps), compile_key(compile))

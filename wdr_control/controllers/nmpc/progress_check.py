@@ -79,17 +79,17 @@ class ProgressCheck:
         in_a_row: int = 2,
         compile: bool = False,
     ):
-        self.i_psi, self.tolerance, self.in_a_row, self.compile = i_psi, tolerance, in_a_row, compile
+        self.i_psi, self.tolerance, self.in_a_row = i_psi, tolerance, in_a_row
         self.steps = max(1, round(window_s / ms.Ts))
         self.every = max(1, round(every_s / ms.Ts))
-        self.use(ms)
+        self.use(ms, compile)
         self._hist: deque = deque(maxlen=self.steps + 1)
         self.reset()
 
-    def use(self, ms: MultipleShooting) -> None:
-        """Roll out with the shooting interval of ``ms`` (the same period) from now on; the
-        history is kept."""
-        self._roll = compiled_rollout(ms, "nmpc_progress_rollout", self.steps, self.compile)
+    def use(self, ms: MultipleShooting, compile: bool = False) -> None:
+        """Roll out with the shooting interval of ``ms`` (the same period) from now on, compiled
+        to C when ``compile``; the history is kept."""
+        self._roll = compiled_rollout(ms, "nmpc_progress_rollout", self.steps, compile)
 
     def reset(self) -> None:
         """Forget the history (a new set point, or after a verdict)."""

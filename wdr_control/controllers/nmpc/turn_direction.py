@@ -40,14 +40,15 @@ class TurnDirection:
     """
 
     def __init__(self, ms: MultipleShooting, i_psi: int, lookahead_s: float, compile: bool = False):
-        self.i_psi, self.compile = i_psi, compile
+        self.i_psi = i_psi
         self.steps = max(1, round(lookahead_s / ms.Ts))
-        self.use(ms)
+        self.use(ms, compile)
 
-    def use(self, ms: MultipleShooting) -> None:
-        """Roll out with the shooting interval of ``ms`` (the same period) from now on."""
+    def use(self, ms: MultipleShooting, compile: bool = False) -> None:
+        """Roll out with the shooting interval of ``ms`` (the same period) from now on, compiled
+        to C when ``compile``."""
         self.ms = ms
-        self._roll = compiled_rollout(ms, "nmpc_turn_rollout", self.steps, self.compile)
+        self._roll = compiled_rollout(ms, "nmpc_turn_rollout", self.steps, compile)
 
     def headings(self, x0, d_meas: float, full: float, inputs: ModelInputs) -> np.ndarray:
         """Controlled heading (rad, unwrapped) after each period of the roll-out with the

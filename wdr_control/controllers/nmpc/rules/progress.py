@@ -64,8 +64,8 @@ class ProgressRule:
     def on(self) -> bool:
         return self.s.tolerance_deg > 0
 
-    def use(self, ms: MultipleShooting) -> None:
-        self.check.use(ms)
+    def use(self, ms: MultipleShooting, compile: bool = False) -> None:
+        self.check.use(ms, compile)
 
     def reset(self) -> None:
         self.check.reset()

@@ -88,7 +88,7 @@ class TurnRule:
     i_psi : int
         Reduced-state index of the controlled heading.
     compile : bool
-        Roll out on compiled C (:class:`~..turn_direction.TurnDirection`).
+        Roll out ``ms`` on compiled C (:class:`~..turn_direction.TurnDirection`).
     """
 
     def __init__(self, settings: TurnSettings, ms: MultipleShooting, i_psi: int, compile: bool = False):
@@ -98,8 +98,8 @@ class TurnRule:
         self.Ts, self.horizon_s = ms.Ts, ms.N * ms.Ts
         self.reset()
 
-    def use(self, ms: MultipleShooting) -> None:
-        self.rollouts.use(ms)
+    def use(self, ms: MultipleShooting, compile: bool = False) -> None:
+        self.rollouts.use(ms, compile)
 
     def reset(self) -> None:
         self.way.reset()
