@@ -29,9 +29,16 @@ def study():
     return shipped_study("default")
 
 
+@pytest.fixture(scope="module")
+def pair(study):
+    """Two NMPCs of the default study built one after the other (the cache is warm: the tests
+    using this are marked ``compile``; another module may have cleared the memo before)."""
+    return _nmpc(study), _nmpc(study)
+
+
 @pytest.mark.compile
-def test_a_second_nmpc_shares_the_builders_and_no_state(study, compiled_artifacts):
-    first, second = compiled_artifacts, _nmpc(study)
+def test_a_second_nmpc_shares_the_builders_and_no_state(pair):
+    first, second = pair
     assert second.build_s == 0.0
     for n, (ms, qp) in first._predictions.items():
         ms2, qp2 = second._predictions[n]
@@ -110,10 +117,10 @@ def test_the_compile_environment_is_part_of_the_key(study, monkeypatch):
 
 
 @pytest.mark.compile
-def test_compiled_rollouts_equal_the_virtual_machine_bit_for_bit(compiled_artifacts):
+def test_compiled_rollouts_equal_the_virtual_machine_bit_for_bit(pair):
     """The set-up count's turn (200 periods) and progress (20) roll-outs run compiled, the raised
     counts' on the virtual machine; compiled equals the virtual machine on random inputs."""
-    ctl = compiled_artifacts
+    ctl = pair[1]
     ctl.reset()
     key = memo.compile_key(True)
     setup_ms = ctl._predictions[ctl._setup_substeps][0]
