@@ -1,7 +1,10 @@
 """What a worker does with one scenario: load its case file (a complete study), run each
 controller, assess what the plant allows (constant-rudder reach, :mod:`~wdr_control.reach`), and
 return one flat row of metrics per controller -- scalars only, no time series (memory stays
-flat over a sweep)."""
+flat over a sweep).  The controllers are built afresh per scenario, but what their set-up
+shares across scenarios (the NMPC's CasADi graphs and compiled functions: the design model and
+settings are the sweep's, only the sea varies) is memoised in the worker process
+(:mod:`wdr_control.controllers.nmpc.memo`): the worker's first scenario pays for it."""
 
 from __future__ import annotations
 
