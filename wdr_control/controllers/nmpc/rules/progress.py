@@ -54,17 +54,18 @@ class ProgressSettings:
 class ProgressRule:
     """See the module docstring."""
 
-    def __init__(self, settings: ProgressSettings, ms: MultipleShooting, i_psi: int):
+    def __init__(self, settings: ProgressSettings, ms: MultipleShooting, i_psi: int, compile: bool = False):
         self.s = settings
-        self.check = ProgressCheck(ms, i_psi, settings.window_s, settings.every_s, math.radians(settings.tolerance_deg))
+        tol = math.radians(settings.tolerance_deg)
+        self.check = ProgressCheck(ms, i_psi, settings.window_s, settings.every_s, tol, compile=compile)
         self.reset()
 
     @property
     def on(self) -> bool:
         return self.s.tolerance_deg > 0
 
-    def use(self, ms: MultipleShooting) -> None:
-        self.check.use(ms)
+    def use(self, ms: MultipleShooting, compile: bool = False) -> None:
+        self.check.use(ms, compile)
 
     def reset(self) -> None:
         self.check.reset()

@@ -87,17 +87,19 @@ class TurnRule:
         The prediction (its period, horizon, rudder limits, shooting interval).
     i_psi : int
         Reduced-state index of the controlled heading.
+    compile : bool
+        Roll out ``ms`` on compiled C (:class:`~..turn_direction.TurnDirection`).
     """
 
-    def __init__(self, settings: TurnSettings, ms: MultipleShooting, i_psi: int):
+    def __init__(self, settings: TurnSettings, ms: MultipleShooting, i_psi: int, compile: bool = False):
         self.s = settings
         self.way = WayRound(settings.way)
-        self.rollouts = TurnDirection(ms, i_psi, settings.lookahead_s)
+        self.rollouts = TurnDirection(ms, i_psi, settings.lookahead_s, compile)
         self.Ts, self.horizon_s = ms.Ts, ms.N * ms.Ts
         self.reset()
 
-    def use(self, ms: MultipleShooting) -> None:
-        self.rollouts.use(ms)
+    def use(self, ms: MultipleShooting, compile: bool = False) -> None:
+        self.rollouts.use(ms, compile)
 
     def reset(self) -> None:
         self.way.reset()
