@@ -205,3 +205,40 @@ def test_the_step_count_follows_the_plans(tmp_path):
     text = " ".join(adapted.messages)
     assert "RK4 steps per period of the prediction changed" in text and "(set-up 2): 3 at t = 2 s" in text
     assert adapted.solver["substeps"] == 2  # back to the set-up count once the plans allow it
+
+
+def _written_out_rollout(pred, env, rudder, seconds):
+    """The fastest-mode roll-out as one expanded SX interval per second (the former form)."""
+    import casadi as ca
+
+    from wdr_control.estimation import stiffness
+
+    x, d = ca.SX.sym("x", pred.nx), ca.SX.sym("d")
+    e = ca.SX.sym("env", len(env))
+    steps = stiffness._ROLLOUT_STEPS_PER_S
+    x_next = pred.step_ramp(x, d, d, ca.DM(stiffness._NO_CURRENT), 1.0, steps, e)
+    roll = ca.Function("written_out", [x, d, e], [x_next]).mapaccum(seconds)
+    return np.array(roll(np.zeros(pred.nx), rudder, np.repeat(np.reshape(env, (-1, 1)), seconds, 1)))
+
+
+@pytest.mark.compile
+def test_the_compiled_rollout_step_chains_to_the_written_out_rollout(default):
+    """The roll-out of :func:`fastest_mode` chains one compiled RK4 step: the same numbers as the
+    interval written out in the CasADi virtual machine, bit for bit, in seas of every kind."""
+    from wdr_control.estimation import stiffness
+
+    rng = np.random.default_rng(3)
+    seconds = 20
+    for _ in range(4):
+        waves = Waves(
+            height_m=float(rng.uniform(0.05, 0.5)),
+            length_m=float(rng.uniform(3.0, 30.0)),
+            direction_rad=float(rng.uniform(0.0, 2 * np.pi)),
+        )
+        pred, env = _prediction(dataclasses.replace(default, waves=waves))
+        rudder = float(rng.uniform(-1.0, 1.0)) * default.model.rudder_max
+        chained = np.array(
+            stiffness._rollout(pred, seconds)(np.zeros(pred.nx), rudder, np.repeat(env.reshape(-1, 1), seconds * 16, 1))
+        )
+        every_second = chained[:, stiffness._ROLLOUT_STEPS_PER_S - 1 :: stiffness._ROLLOUT_STEPS_PER_S]
+        assert np.array_equal(every_second, _written_out_rollout(pred, env, rudder, seconds), equal_nan=True)

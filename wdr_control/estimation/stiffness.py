@@ -17,6 +17,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..numerics.compile_cache import compile_function
 from ..numerics.memo import memo
 from .prediction import PredictionModel
 
@@ -50,21 +51,42 @@ def fastest_mode_along(pred: PredictionModel, X, rudder, current, yaw_bias, env)
     return complex(eig[np.argmax(abs(eig))]) if eig.size else 0j
 
 
+#: the roll-outs' current (north, east, m/s): none (the smallest the prediction model takes)
+_NO_CURRENT = np.array([1e-7, 0.0])
+
+
+@memo(16)
+def _rollout_step(pred: PredictionModel) -> ca.Function:
+    """One RK4 step (``1 / _ROLLOUT_STEPS_PER_S`` s) of the prediction model at a held rudder,
+    ``(x, d, env) -> x_next``, compiled: the roll-outs chain it (``mapaccum``), so the C code
+    holds one step and builds in about a second, and the arithmetic is the step's own (the
+    same operations as the roll-out written out step by step)."""
+    x, d = ca.SX.sym("x", pred.nx), ca.SX.sym("d")
+    e = ca.SX.sym("env", len(pred.env_nominal))
+    x_next = pred.step_ramp(x, d, d, ca.DM(_NO_CURRENT), 1.0 / _ROLLOUT_STEPS_PER_S, 1, e)
+    return compile_function(ca.Function("stiffness_step", [x, d, e], [x_next]), opt="-O1")
+
+
+@memo(16)
+def _rollout(pred: PredictionModel, seconds: int) -> ca.Function:
+    """:func:`_rollout_step` accumulated over ``seconds`` s (every step's state)."""
+    return _rollout_step(pred).mapaccum(seconds * _ROLLOUT_STEPS_PER_S)
+
+
 def fastest_mode(pred: PredictionModel, env, rudder_max: float, duration_s: float = ROLLOUT_S) -> complex:
     """The fastest decaying mode (1/s, :func:`fastest_mode_along`) along roll-outs from rest
     (every state 0) of ``duration_s`` s with the rudder held at 0, ``+rudder_max`` and
     ``-rudder_max`` (rad), no current and no biases, in the environment ``env`` (ENV_NAMES;
     waves, mean thrust)."""
     nx, n = pred.nx, int(duration_s)
-    x, d = ca.SX.sym("x", nx), ca.SX.sym("d")
-    e = ca.SX.sym("env", len(pred.env_nominal))
-    no_current = np.array([1e-7, 0.0])
-    x_next = pred.step_ramp(x, d, d, ca.DM(no_current), 1.0, _ROLLOUT_STEPS_PER_S, e)
-    roll = ca.Function("stiffness_step", [x, d, e], [x_next]).mapaccum(n)
+    roll = _rollout(pred, n)
     env = np.asarray(env, float)
+    envs = np.repeat(env.reshape(-1, 1), n * _ROLLOUT_STEPS_PER_S, 1)
+    no_current = _NO_CURRENT
     fastest = 0j
     for rudder in (0.0, rudder_max, -rudder_max):
-        xs = np.hstack([np.zeros((nx, 1)), np.array(roll(np.zeros(nx), rudder, np.repeat(env.reshape(-1, 1), n, 1)))])
+        steps = np.array(roll(np.zeros(nx), rudder, envs))[:, _ROLLOUT_STEPS_PER_S - 1 :: _ROLLOUT_STEPS_PER_S]
+        xs = np.hstack([np.zeros((nx, 1)), steps])  # the state every second
         xs = xs[:, : np.cumprod(np.isfinite(xs).all(axis=0)).sum()]  # up to a first non-finite state
         lam = fastest_mode_along(pred, xs, rudder, no_current, np.zeros(2), env)
         if abs(lam) > abs(fastest):
