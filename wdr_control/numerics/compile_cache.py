@@ -247,7 +247,7 @@ def _build(fn: ca.Function, cc: str, opt: str, lib: Path) -> None:
         cg.generate(tmp + os.sep)
         part = Path(tmp) / (lib.name + ".part")
         subprocess.run(
-            [cc, opt, "-shared", "-fPIC", "-o", str(part), str(Path(tmp) / src), "-lm"], check=True, capture_output=True
+            [cc, *opt.split(), "-shared", "-fPIC", "-o", str(part), str(Path(tmp) / src), "-lm"], check=True, capture_output=True
         )
         os.chmod(part, 0o755)  # whatever the umask: a group-writable library would be refused next time
         meta = {
@@ -279,7 +279,7 @@ def compile_function(fn: ca.Function, *, opt: str = "-O2") -> ca.Function:
     fn : casadi.Function
         The function (its name names the artefact).
     opt : str
-        Optimisation flag for the C compiler.
+        Optimisation flags for the C compiler (several separated by spaces).
 
     Returns
     -------

@@ -30,6 +30,13 @@ from .actuator import rudder_after_step
 NX = 12
 NXA = NX + 2  #: augmented state: x, rudder angle, time
 
+#: C compiler flags of the plant's functions.  Neither changes a result: CasADi's helpers
+#: (``casadi_sq``: ``x*x``) are exported functions, which ``-fPIC`` code calls through the
+#: symbol table unless ``-fno-semantic-interposition`` lets them be inlined (the irregular-sea
+#: step: 1,500 calls per step, 30 % of its time); ``-fno-math-errno`` lets ``sqrt`` be the
+#: correctly rounded instruction without the ``errno`` call path.
+COMPILE_FLAGS = "-O2 -fno-semantic-interposition -fno-math-errno"
+
 
 def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
     """One plant step with the actuator: ``(xa, cmd, env) -> xa_next`` over ``dt`` s.
@@ -48,6 +55,20 @@ def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
     return ca.Function(
         "wdr_plant_step", [xa, cmd, env], [ca.vertcat(x_new, d_new, t + dt)], ["xa", "cmd", "env"], ["xa_next"]
     )
+
+
+def exact_cse(expr: ca.SX) -> ca.SX:
+    """``expr`` with identical operations on identical operands evaluated once (CasADi's
+    common-subexpression elimination), with CasADi's on-the-fly simplifications switched off
+    while it rebuilds the graph: merged nodes can form patterns such as ``(a - b) + b`` that
+    the simplifier would fold to ``a``, which is not the same floating-point arithmetic.  The
+    result evaluates bit for bit as ``expr`` does (``tests/test_plant_speed_equivalence.py``)."""
+    before = ca.GlobalOptions.getSimplificationOnTheFly()
+    ca.GlobalOptions.setSimplificationOnTheFly(False)
+    try:
+        return ca.cse(expr)
+    finally:
+        ca.GlobalOptions.setSimplificationOnTheFly(before)
 
 
 class _CompiledPlant:
@@ -71,18 +92,21 @@ class _CompiledPlant:
         else:
             f = ca.Function("wdr_f_theta", [*model.inputs, theta], [model.xdot])
             x_new = rk4(lambda x_, tt: f(x_, d_new, tt, env, theta), x, dt, t, t + dt / 2, t + dt)
+        # exact_cse merges identical operations on identical operands (the same arithmetic, evaluated
+        # once): the RK4 stages' repeated sines and cosines of the headings and attitude angles
+        # (regular waves: 206 -> 58 per step) and repeated products
         self._step = ca.Function(
-            "wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [ca.vertcat(x_new, d_new, t + dt)]
+            "wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [exact_cse(ca.vertcat(x_new, d_new, t + dt))]
         )
         sfx = f"_sea{n_sea}" if n_sea else ""
         self._out_sx = ca.Function(
             f"wdr_y_theta{sfx}",
             [*model.inputs, theta],
-            [model.outputs],
+            [exact_cse(model.outputs)],
             [*model.input_names, "theta"],
             ["y"],
         )
-        self.outputs = compile_function(self._out_sx)
+        self.outputs = compile_function(self._out_sx, opt=COMPILE_FLAGS)
         self._blocks: dict[int, ca.Function] = {}
 
     @staticmethod
@@ -118,11 +142,16 @@ class _CompiledPlant:
             sea = [ca.MX.sym("sea", len(SEA_INPUT_FIELDS) * self.n_sea)] if self.n_sea else []
             rot = [ca.MX.sym("sea_rot", 2 * self.n_sea)] if self.n_sea else []
             th = ca.MX.sym("theta", len(RUNTIME_FIELDS))
-            X = self._step.mapaccum("acc", n)(xa, cmd, env, *sea, *rot, th)
-            y = self._out_sx(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env, *sea, th)
+            # n calls of the step in sequence (not mapaccum, which copies the constant inputs
+            # sea, rot, theta, env n times per call)
+            cols, x = [], xa
+            for _ in range(n):
+                x = self._step(x, cmd, env, *sea, *rot, th)
+                cols.append(x)
+            y = self._out_sx(x[:NX], x[NX], x[NX + 1], env, *sea, th)
             sfx = f"_sea{self.n_sea}" if self.n_sea else ""
-            fn = ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, *rot, th], [X, y])
-            self._blocks[n] = compile_function(fn)
+            fn = ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, *rot, th], [ca.horzcat(*cols), y])
+            self._blocks[n] = compile_function(fn, opt=COMPILE_FLAGS)
         return self._blocks[n]
 
 
