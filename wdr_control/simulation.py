@@ -29,6 +29,7 @@ from .model import IX, OUT_IX, ModelParams, make_env
 from .model.sea import plant_size
 from .model.wdr import is_irregular, make_sea, sea_input
 from .plant import Plant, measure
+from .plant.sensors import draw_noise
 from .settings.study import ControllerSpec, Criteria, Study
 
 #: CSV columns (at least these, in this order), recorded every ``record_dt_s``
@@ -260,13 +261,15 @@ def simulate(
     plant = study_plant(study)
     env_true, _ = study_envs(study)
     n = max(1, round(ctl.period_s / dt))
-    block = plant.block(n)
     n_blocks = int(math.ceil(study.duration_s / (n * dt) - 1e-9))
     rng = np.random.default_rng(study.sensors.seed if study.sensors else 0)
     sens = study.sensors
+    noise = draw_noise(sens, rng, n_blocks)  # the same numbers as six draws per sample
 
     traj = np.empty((14, n_blocks * n + 1))
-    xa = np.concatenate([initial_state(study), [0.0, 0.0]])
+    plant_loop = plant.stepper(n, env_true)
+    xa = plant_loop.xa  # advanced in place by plant_loop.advance
+    xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
     traj[:, 0] = xa
     y = np.asarray(plant.outputs(xa[:12], xa[12], xa[13], env_true)).ravel()
     cmds = np.empty(n_blocks)
@@ -280,7 +283,7 @@ def simulate(
     next_report = 0.05
     for k in range(n_blocks):
         t = k * n * dt
-        meas = measure(t, xa, y, env_true, sens, rng)
+        meas = measure(t, xa, y, env_true, sens, noise=noise[k])
         cmd = _finite_command(_guarded(study, ctl, t, ctl.step, meas, study.setpoint), bound)
         if cmd is None:  # a fault: the actuator holds the last valid command
             faults += 1
@@ -293,12 +296,10 @@ def simulate(
                 arr = logs[key] = np.full(n_blocks, np.nan)
             arr[k] = val
         interrupts.check()  # a Ctrl-C that compiled code turned into a failed evaluation
-        X, yv = block(xa, cmd, env_true)
-        yv = yv.ravel()
-        traj[:, 1 + k * n : 1 + (k + 1) * n] = X
-        xa = X[:, -1].copy()
-        y = yv.copy()
-        if not np.all(np.isfinite(xa)):
+        plant_loop.advance(cmd)
+        traj[:, 1 + k * n : 1 + (k + 1) * n] = plant_loop.traj
+        y = plant_loop.y  # read by the next sample's measure, before the next advance
+        if not np.isfinite(xa).all():
             raise SimulationError(
                 f"{study.path}: the simulation left the model's range of validity (the state became "
                 f"non-finite) at t = {t:.1f} s with controller {ctl.name!r}; check the sea state ([waves]) "

@@ -247,7 +247,9 @@ def _build(fn: ca.Function, cc: str, opt: str, lib: Path) -> None:
         cg.generate(tmp + os.sep)
         part = Path(tmp) / (lib.name + ".part")
         subprocess.run(
-            [cc, *opt.split(), "-shared", "-fPIC", "-o", str(part), str(Path(tmp) / src), "-lm"], check=True, capture_output=True
+            [cc, *opt.split(), "-shared", "-fPIC", "-o", str(part), str(Path(tmp) / src), "-lm"],
+            check=True,
+            capture_output=True,
         )
         os.chmod(part, 0o755)  # whatever the umask: a group-writable library would be refused next time
         meta = {

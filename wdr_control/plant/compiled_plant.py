@@ -196,6 +196,11 @@ class Plant:
         """Model outputs (OUTPUT_NAMES) at one state."""
         return self._c.outputs(x, delta, t, env, *self._extra())
 
+    def stepper(self, n: int, env: np.ndarray) -> Stepper:
+        """A new :class:`Stepper`: n plant steps per call in the environment ``env`` (a copy)."""
+        extra = [self.sea, self.sea_rot, self.theta] if self.n_sea else [self.theta]
+        return Stepper(self._c.block(n), env, extra)
+
     def block(self, n: int) -> _Bound:
         """``(xa, cmd, env) -> (trajectory NXA x n, outputs at the end)``: n plant steps."""
         if n not in self._blocks:
@@ -214,6 +219,38 @@ class Plant:
 @memo(maxsize=8)
 def _plant(P: ModelParams, variant: str, dt: float, n_sea: int = 0) -> Plant:
     return Plant(P, variant, dt, n_sea)
+
+
+class Stepper:
+    """The closed loop's plant: n steps per :meth:`advance` through CasADi's buffer interface,
+    the augmented state :attr:`xa` (NXA) kept in place, nothing converted or allocated per call.
+
+    After ``advance(cmd)``: :attr:`traj` (NXA x n, column-major) holds the states after each
+    of the n steps, :attr:`xa` the last of them and :attr:`y` (OUTPUT_NAMES) the model outputs
+    there; all three are overwritten by the next call.  The runtime inputs (environment, sea,
+    ``theta``) are read from the arrays given here at every call.
+    """
+
+    def __init__(self, fn: ca.Function, env: np.ndarray, extra: list[np.ndarray]):
+        self._buf, self._call = fn.buffer()
+        n = fn.size2_out(0)
+        self.xa = np.zeros(NXA)
+        self._cmd = np.zeros(1)
+        self._args = [self.xa, self._cmd, np.array(env, float).ravel(), *extra]  # referenced by the buffer
+        for i, a in enumerate(self._args):
+            if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != fn.nnz_in(i):
+                raise ValueError(f"input {i} of {fn.name()}: {a.size} contiguous doubles expected")
+            self._buf.set_arg(i, memoryview(a))
+        self.traj = np.zeros((NXA, n), order="F")
+        self.y = np.zeros(fn.nnz_out(1))
+        self._buf.set_res(0, memoryview(self.traj.reshape(-1, order="F")))
+        self._buf.set_res(1, memoryview(self.y))
+
+    def advance(self, cmd: float) -> None:
+        """n plant steps from :attr:`xa` with the rudder command ``cmd`` (rad) held."""
+        self._cmd[0] = cmd
+        self._call()
+        self.xa[:] = self.traj[:, -1]
 
 
 class _Bound:

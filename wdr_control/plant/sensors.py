@@ -30,7 +30,25 @@ class Measurement:
     env: np.ndarray
 
 
-def measure(t: float, xa: np.ndarray, y: np.ndarray, env: np.ndarray, sensors: Any, rng) -> Measurement:
+#: the noisy channels in the order of the noise draws, with their output rows (``OUTPUT_NAMES``)
+_CHANNELS = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
+_ROWS = tuple(OUT_IX[k] for k in ("psi_F", "psi_G", "r_F", "r_G", "float_vn", "float_ve"))
+_NO_NOISE = np.zeros(len(_CHANNELS))
+
+
+def draw_noise(sensors: Any, rng, samples: int) -> np.ndarray:
+    """Standard normal draws of every sample of a run (samples x 6, :func:`measure`'s order),
+    at once: numpy's generators fill an array in order, so row k is what the k-th of
+    ``samples`` successive ``rng.standard_normal(6)`` calls would give.  Zeros (and no draws)
+    for perfect sensors (``sensors`` None)."""
+    if not sensors:
+        return np.zeros((samples, len(_CHANNELS)))
+    return rng.standard_normal((samples, len(_CHANNELS)))
+
+
+def measure(
+    t: float, xa: np.ndarray, y: np.ndarray, env: np.ndarray, sensors: Any, rng=None, *, noise=None
+) -> Measurement:
     """Sample the sensors.
 
     Parameters
@@ -46,20 +64,28 @@ def measure(t: float, xa: np.ndarray, y: np.ndarray, env: np.ndarray, sensors: A
     sensors : Sensors or None
         Noise standard deviations (rad, rad/s, m/s); None for perfect sensors.
     rng : numpy.random.Generator
-        Noise source (seeded by the study).
+        Noise source (seeded by the study): six draws when ``noise`` is not given.
+    noise : array (6,), optional
+        This sample's standard normal draws (a row of :func:`draw_noise`).
+
+    Returns
+    -------
+    Measurement
     """
     hs = sensors.heading_std_rad if sensors else 0.0
     rs = sensors.yaw_rate_std_rads if sensors else 0.0
     vs = sensors.gps_velocity_std_mps if sensors else 0.0
-    noise = rng.standard_normal(6) if sensors else np.zeros(6)
+    if noise is None:
+        noise = rng.standard_normal(6) if sensors else _NO_NOISE
+    i = _ROWS
     return Measurement(
         t_s=t,
-        psi_float=y[OUT_IX["psi_F"]] + hs * noise[0],
-        psi_glider=y[OUT_IX["psi_G"]] + hs * noise[1],
-        r_float=y[OUT_IX["r_F"]] + rs * noise[2],
-        r_glider=y[OUT_IX["r_G"]] + rs * noise[3],
-        float_vn=y[OUT_IX["float_vn"]] + vs * noise[4],
-        float_ve=y[OUT_IX["float_ve"]] + vs * noise[5],
+        psi_float=y[i[0]] + hs * noise[0],
+        psi_glider=y[i[1]] + hs * noise[1],
+        r_float=y[i[2]] + rs * noise[2],
+        r_glider=y[i[3]] + rs * noise[3],
+        float_vn=y[i[4]] + vs * noise[4],
+        float_ve=y[i[5]] + vs * noise[5],
         rudder=float(xa[12]),
         x_true=xa[:12].copy(),
         env=env,
