@@ -66,7 +66,7 @@ class SimResult:
     target: str | None
     columns: dict[str, np.ndarray]
     solver: dict | None
-    wall_s: float
+    wall_s: float  #: s, wall-clock time of the closed loop (not of the recording)
     messages: list[str] = field(default_factory=list)
     change_times: tuple[float, ...] = ()
     #: samples whose command was not a rudder angle (not a finite number, a bool, or beyond
@@ -88,6 +88,8 @@ class SimResult:
     #: the study's ``[criteria] max_failure_fraction``: a sensor invalid in a larger share of the
     #: samples fails the run (:func:`~wdr_control.controllers.sensor_gate.failed_channels`)
     max_failure_fraction: float = Criteria.max_failure_fraction
+    #: s, CPU time of the closed loop (``time.process_time``; for benchmarks: it changes nothing)
+    cpu_s: float = 0.0
 
 
 def initial_state(study: Study) -> np.ndarray:
@@ -279,7 +281,7 @@ def simulate(
     if gate is not None:  # this run's counts only, whatever the controller's reset did
         gate.reset()
     faults, last_cmd, bound = 0, 0.0, command_bound(study.plant_model.rudder_max)
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     next_report = 0.05
     for k in range(n_blocks):
         t = k * n * dt
@@ -308,7 +310,7 @@ def simulate(
         if progress is not None and (k + 1) / n_blocks >= next_report and k + 1 < n_blocks:
             progress((k + 1) / n_blocks)
             next_report += 0.05
-    wall = time.perf_counter() - wall0
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if progress is not None and next_report <= 1.0 + 1e-9:
         progress(1.0)
     cols = _record(study, plant, traj, env_true, cmds, n, logs)
@@ -334,6 +336,7 @@ def simulate(
         sensor_faults=sensor,
         sensor_channel_faults=channels,
         max_failure_fraction=limit,
+        cpu_s=cpu,
     )
 
 
