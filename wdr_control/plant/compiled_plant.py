@@ -1,9 +1,10 @@
 """The wave-resolved plant as compiled CasADi functions.
 
 Per controller sample there is one call into compiled code that advances the plant by
-``period_s / dt_s`` steps (``mapaccum`` over the C-compiled RK4 step with the rudder
-actuator), so there is no Python work per plant step.  Augmented state
-``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
+``period_s / dt_s`` steps (the C-compiled RK4 step with the rudder actuator, called that many
+times in sequence), so there is no Python work per plant step; the closed loop makes that call
+through a :class:`Stepper` (preallocated buffers, the state advanced in place).  Augmented
+state ``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
 
 The environment (waves, current, thrust) and the vehicle's scalar coefficients
 (:data:`~wdr_control.model.params.RUNTIME_FIELDS`, a vector ``theta``) are runtime inputs of
@@ -62,7 +63,9 @@ def exact_cse(expr: ca.SX) -> ca.SX:
     common-subexpression elimination), with CasADi's on-the-fly simplifications switched off
     while it rebuilds the graph: merged nodes can form patterns such as ``(a - b) + b`` that
     the simplifier would fold to ``a``, which is not the same floating-point arithmetic.  The
-    result evaluates bit for bit as ``expr`` does (``tests/test_plant_speed_equivalence.py``)."""
+    result evaluates bit for bit as ``expr`` does (``tests/test_plant_speed_equivalence.py``).
+    The switch is CasADi's process-wide option: not for use while another thread builds
+    expressions (the toolkit builds in one thread per process)."""
     before = ca.GlobalOptions.getSimplificationOnTheFly()
     ca.GlobalOptions.setSimplificationOnTheFly(False)
     try:
