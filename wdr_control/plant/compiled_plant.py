@@ -1,9 +1,10 @@
 """The wave-resolved plant as compiled CasADi functions.
 
 Per controller sample there is one call into compiled code that advances the plant by
-``period_s / dt_s`` steps (``mapaccum`` over the C-compiled RK4 step with the rudder
-actuator), so there is no Python work per plant step.  Augmented state
-``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
+``period_s / dt_s`` steps (the C-compiled RK4 step with the rudder actuator, called that many
+times in sequence), so there is no Python work per plant step; the closed loop makes that call
+through a :class:`Stepper` (preallocated buffers, the state advanced in place).  Augmented
+state ``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
 
 The environment (waves, current, thrust) and the vehicle's scalar coefficients
 (:data:`~wdr_control.model.params.RUNTIME_FIELDS`, a vector ``theta``) are runtime inputs of
@@ -30,6 +31,13 @@ from .actuator import rudder_after_step
 NX = 12
 NXA = NX + 2  #: augmented state: x, rudder angle, time
 
+#: C compiler flags of the plant's functions.  Neither changes a result: CasADi's helpers
+#: (``casadi_sq``: ``x*x``) are exported functions, which ``-fPIC`` code calls through the
+#: symbol table unless ``-fno-semantic-interposition`` lets them be inlined (the irregular-sea
+#: step: 1,500 calls per step, 30 % of its time); ``-fno-math-errno`` lets ``sqrt`` be the
+#: correctly rounded instruction without the ``errno`` call path.
+COMPILE_FLAGS = "-O2 -fno-semantic-interposition -fno-math-errno"
+
 
 def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
     """One plant step with the actuator: ``(xa, cmd, env) -> xa_next`` over ``dt`` s.
@@ -48,6 +56,22 @@ def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
     return ca.Function(
         "wdr_plant_step", [xa, cmd, env], [ca.vertcat(x_new, d_new, t + dt)], ["xa", "cmd", "env"], ["xa_next"]
     )
+
+
+def exact_cse(expr: ca.SX) -> ca.SX:
+    """``expr`` with identical operations on identical operands evaluated once (CasADi's
+    common-subexpression elimination), with CasADi's on-the-fly simplifications switched off
+    while it rebuilds the graph: merged nodes can form patterns such as ``(a - b) + b`` that
+    the simplifier would fold to ``a``, which is not the same floating-point arithmetic.  The
+    result evaluates bit for bit as ``expr`` does (``tests/test_plant_speed_equivalence.py``).
+    The switch is CasADi's process-wide option: not for use while another thread builds
+    expressions (the toolkit builds in one thread per process)."""
+    before = ca.GlobalOptions.getSimplificationOnTheFly()
+    ca.GlobalOptions.setSimplificationOnTheFly(False)
+    try:
+        return ca.cse(expr)
+    finally:
+        ca.GlobalOptions.setSimplificationOnTheFly(before)
 
 
 class _CompiledPlant:
@@ -71,18 +95,21 @@ class _CompiledPlant:
         else:
             f = ca.Function("wdr_f_theta", [*model.inputs, theta], [model.xdot])
             x_new = rk4(lambda x_, tt: f(x_, d_new, tt, env, theta), x, dt, t, t + dt / 2, t + dt)
+        # exact_cse merges identical operations on identical operands (the same arithmetic, evaluated
+        # once): the RK4 stages' repeated sines and cosines of the headings and attitude angles
+        # (regular waves: 206 -> 58 per step) and repeated products
         self._step = ca.Function(
-            "wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [ca.vertcat(x_new, d_new, t + dt)]
+            "wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [exact_cse(ca.vertcat(x_new, d_new, t + dt))]
         )
         sfx = f"_sea{n_sea}" if n_sea else ""
         self._out_sx = ca.Function(
             f"wdr_y_theta{sfx}",
             [*model.inputs, theta],
-            [model.outputs],
+            [exact_cse(model.outputs)],
             [*model.input_names, "theta"],
             ["y"],
         )
-        self.outputs = compile_function(self._out_sx)
+        self.outputs = compile_function(self._out_sx, opt=COMPILE_FLAGS)
         self._blocks: dict[int, ca.Function] = {}
 
     @staticmethod
@@ -118,11 +145,16 @@ class _CompiledPlant:
             sea = [ca.MX.sym("sea", len(SEA_INPUT_FIELDS) * self.n_sea)] if self.n_sea else []
             rot = [ca.MX.sym("sea_rot", 2 * self.n_sea)] if self.n_sea else []
             th = ca.MX.sym("theta", len(RUNTIME_FIELDS))
-            X = self._step.mapaccum("acc", n)(xa, cmd, env, *sea, *rot, th)
-            y = self._out_sx(X[:NX, -1], X[NX, -1], X[NX + 1, -1], env, *sea, th)
+            # n calls of the step in sequence (not mapaccum, which copies the constant inputs
+            # sea, rot, theta, env n times per call)
+            cols, x = [], xa
+            for _ in range(n):
+                x = self._step(x, cmd, env, *sea, *rot, th)
+                cols.append(x)
+            y = self._out_sx(x[:NX], x[NX], x[NX + 1], env, *sea, th)
             sfx = f"_sea{self.n_sea}" if self.n_sea else ""
-            fn = ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, *rot, th], [X, y])
-            self._blocks[n] = compile_function(fn)
+            fn = ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, *rot, th], [ca.horzcat(*cols), y])
+            self._blocks[n] = compile_function(fn, opt=COMPILE_FLAGS)
         return self._blocks[n]
 
 
@@ -167,6 +199,11 @@ class Plant:
         """Model outputs (OUTPUT_NAMES) at one state."""
         return self._c.outputs(x, delta, t, env, *self._extra())
 
+    def stepper(self, n: int, env: np.ndarray) -> Stepper:
+        """A new :class:`Stepper`: n plant steps per call in the environment ``env`` (a copy)."""
+        extra = [self.sea, self.sea_rot, self.theta] if self.n_sea else [self.theta]
+        return Stepper(self._c.block(n), env, extra)
+
     def block(self, n: int) -> _Bound:
         """``(xa, cmd, env) -> (trajectory NXA x n, outputs at the end)``: n plant steps."""
         if n not in self._blocks:
@@ -185,6 +222,38 @@ class Plant:
 @memo(maxsize=8)
 def _plant(P: ModelParams, variant: str, dt: float, n_sea: int = 0) -> Plant:
     return Plant(P, variant, dt, n_sea)
+
+
+class Stepper:
+    """The closed loop's plant: n steps per :meth:`advance` through CasADi's buffer interface,
+    the augmented state :attr:`xa` (NXA) kept in place, nothing converted or allocated per call.
+
+    After ``advance(cmd)``: :attr:`traj` (NXA x n, column-major) holds the states after each
+    of the n steps, :attr:`xa` the last of them and :attr:`y` (OUTPUT_NAMES) the model outputs
+    there; all three are overwritten by the next call.  The runtime inputs (environment, sea,
+    ``theta``) are read from the arrays given here at every call.
+    """
+
+    def __init__(self, fn: ca.Function, env: np.ndarray, extra: list[np.ndarray]):
+        self._buf, self._call = fn.buffer()
+        n = fn.size2_out(0)
+        self.xa = np.zeros(NXA)
+        self._cmd = np.zeros(1)
+        self._args = [self.xa, self._cmd, np.array(env, float).ravel(), *extra]  # referenced by the buffer
+        for i, a in enumerate(self._args):
+            if a.dtype != np.float64 or not a.flags.c_contiguous or a.size != fn.nnz_in(i):
+                raise ValueError(f"input {i} of {fn.name()}: {a.size} contiguous doubles expected")
+            self._buf.set_arg(i, memoryview(a))
+        self.traj = np.zeros((NXA, n), order="F")
+        self.y = np.zeros(fn.nnz_out(1))
+        self._buf.set_res(0, memoryview(self.traj.reshape(-1, order="F")))
+        self._buf.set_res(1, memoryview(self.y))
+
+    def advance(self, cmd: float) -> None:
+        """n plant steps from :attr:`xa` with the rudder command ``cmd`` (rad) held."""
+        self._cmd[0] = cmd
+        self._call()
+        self.xa[:] = self.traj[:, -1]
 
 
 class _Bound:
