@@ -26,87 +26,49 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ...estimation import RIX
 from ...numerics.compile_cache import compile_function
+from ...numerics.memo import memo
+from .condensing import condense, horizon_substep, substep_schedule
 from .transcription import MultipleShooting
 
 
-def interval_with_sensitivity(ms: MultipleShooting) -> ca.Function:
-    """``(x, d0, d1, c, b, env) -> (x_next, J)`` of one shooting interval (rudder ramping
-    from ``d0`` to ``d1``), ``J = d x_next / d (x, d0, d1)`` (nx x (nx + 2)), by forward
-    sensitivities through each RK4 stage with the model's right-hand-side Jacobian
-    ``pred.f_jac`` (exact: the same numbers as AD of the expanded interval)."""
-    pred, nx = ms.pred, ms.nx
-    h = ms.Ts / ms.substeps
-    x0 = ca.MX.sym("x", nx)
-    d0, d1 = ca.MX.sym("d0"), ca.MX.sym("d1")
-    c, b, e = ca.MX.sym("c", 2), ca.MX.sym("b", 3), ca.MX.sym("env", len(pred.env_nominal))
-    fj = pred.f_jac
-    x, S = x0, ca.horzcat(ca.MX.eye(nx), ca.MX.zeros(nx, 2))
-    # r_F_dot is 1 + j times the model's (b = [b_F, b_G, j])
-    iF = RIX["r_F"]
-    scale = ca.vertcat(*[1.0 + b[2] if i == iF else ca.MX(1.0) for i in range(nx)])
+class _Horizon:
+    """A transcription as a memo key: equal for every transcription of one prediction model
+    and horizon (what :func:`~.condensing.horizon_substep` depends on), whatever its step count."""
 
-    def stage(xs, Ss, a):
-        f, A, B = fj(xs, d0 + (d1 - d0) * a, c, b[:2], e)
-        f, A, B = f * scale, A * ca.repmat(scale, 1, nx), B * scale
-        dd = ca.horzcat(ca.MX.zeros(1, nx), ca.MX(1.0 - a), ca.MX(a))
-        return f, ca.mtimes(A, Ss) + ca.mtimes(B, dd)
+    def __init__(self, ms: MultipleShooting):
+        self.ms = ms
 
-    for i in range(ms.substeps):
-        a0, am, a1 = i / ms.substeps, (i + 0.5) / ms.substeps, (i + 1) / ms.substeps
-        k1, K1 = stage(x, S, a0)
-        k2, K2 = stage(x + h / 2 * k1, S + h / 2 * K1, am)
-        k3, K3 = stage(x + h / 2 * k2, S + h / 2 * K2, am)
-        k4, K4 = stage(x + h * k3, S + h * K3, a1)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        S = S + h / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
-    return ca.Function("nmpc_interval_sens", [x0, d0, d1, c, b, e], [x, S])
+    def __hash__(self) -> int:
+        return hash((id(self.ms.pred), self.ms.N))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _Horizon) and other.ms.pred is self.ms.pred and other.ms.N == self.ms.N
 
 
-def condensed_qp_function(ms: MultipleShooting, levenberg: float) -> ca.Function:
+@memo(maxsize=8)
+def _horizon_substep(key: _Horizon, compile: bool) -> ca.Function:
+    """:func:`~.condensing.horizon_substep` (compiled), built once per prediction model and
+    horizon: every step count of an NMPC shares it."""
+    fn = horizon_substep(key.ms)
+    return compile_function(fn, opt="-O2") if compile else fn
+
+
+def condensed_qp_function(ms: MultipleShooting, levenberg: float, compile: bool = False) -> ca.Function:
     """``(w, p) -> (H, g, X0, S)``: the dense QP in the rudder steps and the affine state
-    update ``X = X0 + S dd`` (X stacked per period, nx (N + 1)); see the module docstring."""
+    update ``X = X0 + S dd`` (X stacked per period, nx (N + 1)); see the module docstring.
+    ``ms.substeps`` calls of the horizon's RK4 step, then the condensing; with ``compile`` both
+    are compiled C (the chain itself is a handful of calls in CasADi's virtual machine)."""
     nx, N = ms.nx, ms.N
+    step = _horizon_substep(_Horizon(ms), compile)
+    cond = condense(ms, levenberg)
+    cond = compile_function(cond, opt="-O1") if compile else cond
     w, p = ms.w, ms.p
-    Xn, Jall = interval_with_sensitivity(ms).map(N, "serial")(*ms._interval_args())
-    X = ms.X
-    S = ca.MX(nx, N)
-    s = ms.x_hat - X[:, 0]
-    Ss, ss = [S], [s]
-    eye = ca.DM.eye(N)
-    for k in range(N):
-        Jk = Jall[:, (nx + 2) * k : (nx + 2) * (k + 1)]
-        # the interval sees the rudder times the effectiveness 1 + k
-        Sn = ca.mtimes(Jk[:, :nx], S) + ca.mtimes(ms.inputs.gain * Jk[:, nx + 1], eye[k, :])
-        if k > 0:
-            Sn = Sn + ca.mtimes(ms.inputs.gain * Jk[:, nx], eye[k - 1, :])
-        s = ca.mtimes(Jk[:, :nx], s) + Xn[:, k] - X[:, k + 1]
-        S = Sn
-        Ss.append(S)
-        ss.append(s)
-    S_all = ca.vertcat(*Ss)  # nx (N+1) x N, rows in the order of ms.ix
-    s_all = ca.vertcat(*ss)
-    # d w / d dd (nw x N) and the affine shift of w, in the interleaved layout of ms
-    ix, idd = ms.ix.ravel(), ms.id
-    M = ca.MX(ms.nw, N)
-    M[ix.tolist(), :] = S_all
-    M[idd.tolist(), :] = ca.DM.eye(N)
-    w0 = ca.MX(ms.nw, 1)
-    w0[ix.tolist()] = s_all
-    res = ms.residuals
-    Jr = ms.residual_jacobian()
-    r0 = ca.substitute(res, w, w + w0)
-    J = ca.mtimes(Jr, M)
-    H = ca.mtimes(J.T, J) + levenberg * ca.DM.eye(N)
-    g = ca.mtimes(J.T, r0)
-    return ca.Function(
-        f"nmpc_condensed_{N}",
-        [w, p],
-        [ca.densify(H), ca.densify(g), ca.densify(X[:, :].reshape((-1, 1)) + s_all), ca.densify(S_all)],
-        ["w", "p"],
-        ["H", "g", "X0", "S"],
-    )
+    x = ms.X[:, :N]
+    S = ca.DM(np.tile(np.hstack([np.eye(nx), np.zeros((nx, 2))]), (1, N)))
+    for a in substep_schedule(ms.substeps, ms.Ts):
+        x, S = step(w, p, x, S, ca.DM(a))
+    return ca.Function(f"nmpc_condensed_{N}", [w, p], cond(w, p, x, S), ["w", "p"], ["H", "g", "X0", "S"])
 
 
 class CondensedRTI:
@@ -126,8 +88,7 @@ class CondensedRTI:
     def __init__(self, ms: MultipleShooting, levenberg: float, compile: bool = True, qp_solver: str = "daqp"):
         self.ms = ms
         N, nx = ms.N, ms.nx
-        fn = condensed_qp_function(ms, levenberg)
-        self.qp_data = compile_function(fn, opt="-O1") if compile else fn
+        self.qp_data = condensed_qp_function(ms, levenberg, compile)
         self.qp_solver_name = qp_solver
         dmove = ca.sparsify(ca.DM.eye(N) - ca.DM(np.eye(N, k=-1)))  # D_k - D_{k-1}
         opts = {"error_on_fail": False}
