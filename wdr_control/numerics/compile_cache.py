@@ -27,7 +27,12 @@ Robustness:
 * a build that fails (full disk: ``OSError``; the compiler fails: ``CalledProcessError``) or
   an artefact path that is a folder gives one warning line and a fallback (a temporary
   cache, or the CasADi virtual machine), never a traceback; a verified library that cannot
-  be loaded (garbage with a matching ``.json``) is rebuilt, with one line.
+  be loaded (garbage with a matching ``.json``) is rebuilt, with one line;
+* :func:`compile_functions` builds several functions concurrently (one compiler process
+  each, threads waiting on them): each goes through :func:`compile_function`, with its own
+  lock, temporary folder, atomic rename and checksum as above; CasADi itself (hashing,
+  code generation, loading) is called by one thread at a time (:data:`_CASADI`: it releases
+  Python's lock and is not thread-safe), only the compilers run side by side.
 """
 
 from __future__ import annotations
@@ -40,8 +45,10 @@ import stat
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -57,6 +64,8 @@ _build_failed: str | None = None
 LAST_BUILD_S: dict[str, float] = {}
 #: number of fresh builds in this process, by function name
 BUILD_COUNT: dict[str, int] = {}
+#: held around every CasADi call of this module (see the module docstring)
+_CASADI = threading.RLock()
 
 
 class BuildLog:
@@ -98,7 +107,7 @@ def _warn_once(key: str, text: str) -> None:
 def _writable_dir(d: Path) -> bool:
     try:
         d.mkdir(mode=0o700, parents=True, exist_ok=True)
-        probe = d / f".write-test-{os.getpid()}"
+        probe = d / f".write-test-{os.getpid()}-{threading.get_ident()}"
         probe.write_bytes(b"")
         probe.unlink()
         return True
@@ -242,9 +251,10 @@ def _build(fn: ca.Function, cc: str, opt: str, lib: Path) -> None:
     )
     with tempfile.TemporaryDirectory(dir=folder, prefix=f".build-{name}-") as tmp:
         src = f"{lib.stem}.c"
-        cg = ca.CodeGenerator(src, {"with_header": False})
-        cg.add(fn)
-        cg.generate(tmp + os.sep)
+        with _CASADI:
+            cg = ca.CodeGenerator(src, {"with_header": False})
+            cg.add(fn)
+            cg.generate(tmp + os.sep)
         part = Path(tmp) / (lib.name + ".part")
         subprocess.run(
             [cc, opt, "-shared", "-fPIC", "-o", str(part), str(Path(tmp) / src), "-lm"], check=True, capture_output=True
@@ -294,7 +304,8 @@ def compile_function(fn: ca.Function, *, opt: str = "-O2") -> ca.Function:
         _warn_once("nocc", "no C compiler found; using the CasADi virtual machine (slower)")
         return fn
     name = fn.name()
-    lib = Path(tempfile.gettempdir()) / artefact_name(fn, opt)  # named in a warning if no cache can be made
+    with _CASADI:
+        lib = Path(tempfile.gettempdir()) / artefact_name(fn, opt)  # named in a warning if no cache can be made
     try:
         lib = cache_dir() / lib.name
         why = _refused(lib)
@@ -321,6 +332,17 @@ def compile_function(fn: ca.Function, *, opt: str = "-O2") -> ca.Function:
             "for the functions not yet compiled in this run",
         )
         return fn
+
+
+def compile_functions(fns: Sequence[ca.Function], opts: Sequence[str]) -> list[ca.Function]:
+    """:func:`compile_function` of each of ``fns`` with the flag ``opts[i]``, the missing ones
+    built concurrently (up to one compiler per CPU): a cold cache waits for the slowest build,
+    not for their sum.  Same results, fallbacks and warnings as one call each."""
+    if len(fns) != len(opts):
+        raise ValueError("compile_functions: one optimisation flag per function")
+    workers = max(1, min(len(fns), os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="wdr-compile") as pool:
+        return list(pool.map(lambda fo: compile_function(fo[0], opt=fo[1]), zip(fns, opts)))
 
 
 def artefact_name(fn: ca.Function, opt: str = "-O2") -> str:
@@ -368,7 +390,7 @@ def _load_or_build(fn: ca.Function, cc: str, opt: str, lib: Path) -> ca.Function
                     raise _NoBuildError(_build_failed)
                 _build(fn, cc, opt, lib)
     try:
-        return ca.external(name, str(lib))
+        return _external(name, lib)
     except RuntimeError:  # verified, yet not a loadable library: garbage with a matching .json
         print(
             f"wdr-control: cached {lib.name} is not a library this machine can load; rebuilding",
@@ -381,9 +403,14 @@ def _load_or_build(fn: ca.Function, cc: str, opt: str, lib: Path) -> ca.Function
             raise _NoBuildError(_build_failed)
         _build(fn, cc, opt, lib)
     try:
-        return ca.external(name, str(lib))
+        return _external(name, lib)
     except RuntimeError as exc:
         raise OSError(f"the rebuilt {lib.name} cannot be loaded either ({str(exc).strip()[:200]})") from None
+
+
+def _external(name: str, lib: Path) -> ca.Function:
+    with _CASADI:
+        return ca.external(name, str(lib))
 
 
 class _UnsafeError(OSError):

@@ -26,7 +26,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ...numerics.compile_cache import compile_function
+from ...numerics.compile_cache import compile_functions
 from ...numerics.memo import memo
 from .condensing import condense, horizon_substep, substep_schedule
 from .transcription import MultipleShooting
@@ -47,22 +47,28 @@ class _Horizon:
 
 
 @memo(maxsize=8)
-def _horizon_substep(key: _Horizon, compile: bool) -> ca.Function:
-    """:func:`~.condensing.horizon_substep` (compiled), built once per prediction model and
-    horizon: every step count of an NMPC shares it."""
-    fn = horizon_substep(key.ms)
-    return compile_function(fn, opt="-O2") if compile else fn
+def _horizon_substep(key: _Horizon) -> ca.Function:
+    """:func:`~.condensing.horizon_substep`, built once per prediction model and horizon:
+    every step count of an NMPC shares it (and so its compiled library)."""
+    return horizon_substep(key.ms)
+
+
+#: C compiler flags of the two pieces: the horizon step is nearly all of the solve's work
+#: (the model Jacobian at every RK4 stage; -O2: 5 % fewer instructions than -O1), the
+#: condensing is not (-O2 gains nothing there)
+STEP_OPT, CONDENSE_OPT = "-O2", "-O1"
 
 
 def condensed_qp_function(ms: MultipleShooting, levenberg: float, compile: bool = False) -> ca.Function:
     """``(w, p) -> (H, g, X0, S)``: the dense QP in the rudder steps and the affine state
     update ``X = X0 + S dd`` (X stacked per period, nx (N + 1)); see the module docstring.
     ``ms.substeps`` calls of the horizon's RK4 step, then the condensing; with ``compile`` both
-    are compiled C (the chain itself is a handful of calls in CasADi's virtual machine)."""
+    are compiled C, built concurrently on a cold cache (the chain itself is a handful of
+    calls in CasADi's virtual machine)."""
     nx, N = ms.nx, ms.N
-    step = _horizon_substep(_Horizon(ms), compile)
-    cond = condense(ms, levenberg)
-    cond = compile_function(cond, opt="-O1") if compile else cond
+    step, cond = _horizon_substep(_Horizon(ms)), condense(ms, levenberg)
+    if compile:
+        step, cond = compile_functions([step, cond], [STEP_OPT, CONDENSE_OPT])
     w, p = ms.w, ms.p
     x = ms.X[:, :N]
     S = ca.DM(np.tile(np.hstack([np.eye(nx), np.zeros((nx, 2))]), (1, N)))
