@@ -1,15 +1,14 @@
-"""Condensed real-time iteration: one compiled shooting interval, condensing to the rudder
-moves, a dense QP solved by DAQP.
+"""Condensed real-time iteration: the QP data from two compiled pieces, condensing to the
+rudder moves, a dense QP solved by DAQP.
 
 Per SQP step (Gauss-Newton, multiple-shooting linearisation, see ``docs/nmpc.md``):
 
-1. one compiled C function evaluates every shooting interval of the horizon and its
-   Jacobian: the interval's sensitivity is chained through the RK4 stages from the
-   right-hand side and its Jacobian (:func:`interval_with_sensitivity`), so the generated
-   code holds one model Jacobian, called per stage, instead of the expanded Jacobian of the
-   whole interval; the same function condenses the linearised dynamics
+1. the QP data (:func:`condensed_qp_function`, the pieces in :mod:`.condensing`): the
+   horizon's RK4 step with its forward sensitivities, called once per RK4 step of the period
+   (step length and ramp fractions are inputs, so one compiled function serves every step
+   count), then the condensing of the linearised dynamics
    ``dx[k+1] = A_k dx[k] + B0_k dd[k-1] + B1_k dd[k] + defect_k`` (``dx[0]`` = estimate minus
-   guess) into ``dx = s + S dd`` and forms the dense QP of the N rudder steps ``dd``:
+   guess) into ``dx = s + S dd`` and the dense QP of the N rudder steps ``dd``:
    ``H = J'J + levenberg I``, ``g = J'r0`` (the residuals are linear in the decision vector);
 2. DAQP (dense active set) solves ``min 1/2 dd'H dd + g'dd`` subject to the rudder-angle box
    and the move limits;

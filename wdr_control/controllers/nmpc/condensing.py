@@ -9,29 +9,32 @@ the dense QP of the ``N`` rudder steps is ``H = J'J + levenberg I``, ``g = J'r0`
 
 Two functions, neither of which depends on the number of RK4 steps per period:
 
-* :func:`substep_sensitivity` -- ONE classical RK4 step (``h`` s, the rudder ramp at the
-  fractions ``a0, am, a1`` of the period) of the state and of its forward sensitivity
-  ``S = d x / d (x_k, d0, d1)`` (nx x (nx + 2)), as unrolled SX: each stage is the model's
-  right-hand side and Jacobian ``pred.f_jac`` and the sparse product ``A S`` (the model
-  Jacobian has 69 of 100 entries; SX multiplies only those, where CasADi's generic sparse
-  ``mtimes`` with MX walks sparsity patterns and copies).  The step length and the ramp
-  fractions are inputs, so :func:`horizon_substep` (this step mapped over the ``N``
-  intervals) serves every step count: ``n`` steps per period are ``n`` calls of it with
-  ``h = Ts / n`` and ``a = i/n, (i + 1/2)/n, (i + 1)/n``.  The generated code holds the model
-  once, and an NMPC that may switch between several step counts compiles it once (a step
-  count of its own used to be one ~3 s gcc build each).
-* :func:`condense` -- from the interval sensitivities to ``(H, g, X0, S)``: the recursion
-  ``S_{k+1} = A_k S_k + B1_k e_k' + B0_k e_{k-1}'`` (one-hot rows ``e``) as one SX stage
-  ``mapaccum``-ed over ``k`` (a loop in the generated code, not ``N`` copies); ``S`` stacked
-  is then viewed with its structural lower-triangular sparsity (``dd[j]`` acts from period
-  ``j + 1`` on), so ``J = Jr_x S + Jr_d`` (``Jr`` the constant residual Jacobian, split into its
-  state and rudder columns) and ``J'J`` are sparse products that skip the zeros: the state
-  part of ``J`` has only the rows of residuals on states, and those only the columns of the
-  earlier steps.
+* :func:`horizon_substep` -- ONE classical RK4 step (``h`` s, the rudder ramp at the
+  fractions ``a0, am, a1`` of the period) of every interval's state and of its forward
+  sensitivity ``S = d x / d (x_k, d0, d1)`` (nx x (nx + 2)).  Each stage is
+  :func:`stage_sensitivity` mapped over the intervals: unrolled SX of the model's
+  right-hand side and Jacobian ``pred.f_jac`` and the product ``A S`` over the 69 nonzeros
+  of the 10 x 10 model Jacobian (CasADi's generic sparse ``mtimes`` on MX walked sparsity
+  patterns and copied: 6.1 M of the earlier 14.1 M instructions), the RK4 sums folded in.
+  The step length and ramp fractions are inputs, so ``n`` steps per period are ``n`` calls
+  with ``h = Ts / n``, ``a = i/n, (i + 1/2)/n, (i + 1)/n``: the generated code holds the
+  model once (one stage, ~10 k operations, 8 k of them the model Jacobian), and an NMPC
+  that may switch between step counts compiles it once instead of one library per count.
+  The stage is kept as one function called four times per step rather than one SX function
+  of the whole step: that would be 4 x larger and gcc time grows faster than the code.
+* :func:`condense` -- from the interval sensitivities to ``(H, g, X0, S)``: the recursion as
+  one SX stage ``mapaccum``-ed over ``k`` (a loop, not ``N`` copies), ``S_k``'s columns
+  kept by age so that the ``B`` terms have fixed places; ``S`` stacked is then viewed with
+  its structural lower-triangular sparsity (``dd[j]`` acts from period ``j + 1`` on), so
+  ``J = Jr_x S + Jr_d`` (``Jr`` the constant residual Jacobian split into its state and
+  rudder columns) and ``J'J`` are sparse products that skip the zeros (the state part of
+  ``J`` has only the rows of residuals on states); ``r0 = r(w) + Jr_x s``.  A row-blocked
+  dense ``J'J`` was tried: no fewer instructions at -O1..-O3.
 
-:func:`qp_data_function` chains them into ``(w, p) -> (H, g, X0, S)``: the same outputs as
-the earlier single MX function of every step count, equal to round-off (the sums are
-ordered differently; ``tests/test_condensing.py`` compares both).
+:func:`~.condensed.condensed_qp_function` chains them into ``(w, p) -> (H, g, X0, S)``: the
+outputs of the earlier single MX function of each step count, equal to round-off (sums in
+another order; ``tests/test_condensing.py`` keeps the earlier construction and compares;
+default study: 8.5 M instructions per call instead of 14.1 M, ``benchmarks/bench_qp_data.py``).
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ import numpy as np
 from ...estimation import RIX, PredictionModel
 from .transcription import MultipleShooting
 
-#: entries of the ``step`` input of :func:`substep_sensitivity`: ramp fractions at the
+#: entries of the ``step`` input of :func:`horizon_substep`: ramp fractions at the
 #: start, middle and end of the RK4 step, and the step length h (s)
 STEP_INPUTS = ("a0", "am", "a1", "h")
 
