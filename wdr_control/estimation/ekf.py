@@ -26,7 +26,10 @@ actuator (the rudder moves from its measured angle toward the command at the max
 rate); the current and the yaw biases are random walks.  Measurement update with
 ``y = [psi_F, psi_G, r_F, r_G, float_vn, float_ve]`` (compasses, gyros, float GPS
 velocity).  Discrete covariance propagation ``P+ = F P F' + Q Ts`` with ``F`` the exact
-Jacobian of the discretised model (CasADi, compiled to C).  The environment (waves, mean
+Jacobian of the discretised model (forward sensitivities through the RK4 stages), the
+prediction, its covariance and the update being CasADi functions compiled to C
+(:mod:`~wdr_control.estimation.ekf_functions`) called on preallocated buffers; the update
+with some channels invalid is numpy.  The environment (waves, mean
 thrust) is a runtime input of the compiled functions (one build for every sea state).
 
 The filter knows only what a controller on a real WDR knows: it starts from the first
@@ -57,7 +60,14 @@ import numpy as np
 from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
 from .augmented_state import Z
-from .disturbances import Disturbances, model_inputs
+from .disturbances import Disturbances
+from .ekf_functions import (
+    NY,
+    innovation_function,
+    measurement_function,
+    predict_function,
+    update_function,
+)
 from .prediction import RIX, PredictionModel, reduce_state
 
 NZ = Z.size
@@ -72,9 +82,25 @@ IJ = Z.index("float_yaw_error")  # j: r_F_dot is (1 + j) times the model's
 MEAS_CHANNELS = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
 
 
-def _inputs(z, env):
-    """The prediction model's disturbance inputs of the augmented state ``z`` (symbolic)."""
-    return model_inputs(z[IC], z[IB], z[IJ], z[IK], env, z[IM])
+def _fortran(flat: np.ndarray) -> np.ndarray:
+    """The (NZ, NZ) matrix view of a flat column-major buffer."""
+    return flat.reshape((NZ, NZ), order="F")
+
+
+class _Bound:
+    """A CasADi function evaluated on fixed numpy buffers (``Function.buffer``): calling it
+    reads ``args`` and writes ``results`` in place."""
+
+    def __init__(self, fn: ca.Function, args, results):
+        self._buf, self._eval = fn.buffer()
+        self._arrays = (*args, *results)  # kept alive: the buffer holds pointers into them
+        for i, a in enumerate(args):
+            self._buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(results):
+            self._buf.set_res(i, memoryview(a))
+
+    def __call__(self) -> None:
+        self._eval()
 
 
 @dataclass
@@ -171,31 +197,35 @@ class CurrentEKF:
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
         self.env = np.asarray(pred.env_nominal, float)
-        # one actuator sub-step as an SX function; the period is an MX chain of calls to it
-        # (small generated code), its Jacobian by AD through those calls
-        h = self.Ts / substeps
-        zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", len(self.env))
-        q = _inputs(zs, es)
-        xs1, ds1 = pred.step_actuator(zs[IX], ds, cs, q.current, h, 1, q.env, q.yaw_bias, q.gain, q.float_yaw_gain)
-        sub = ca.Function("ekf_substep", [zs, ds, cs, es], [ca.vertcat(xs1, zs[ID]), ds1])
-        z = ca.MX.sym("z", NZ)
-        d = ca.MX.sym("delta")
-        cmd = ca.MX.sym("cmd")
-        e = ca.MX.sym("env", len(self.env))
-        zk, dk = z, d
-        for _ in range(substeps):
-            zk, dk = sub(zk, dk, cmd, e)
-        F = ca.jacobian(zk, z)
-        fn = ca.Function("ekf_predict", [z, d, cmd, e], [zk, F])
-        zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(self.env))
-        qh = _inputs(zh, eh)
-        y = pred.h(zh[IX], dh, qh.current, qh.env)
-        H = ca.jacobian(y, zh)
-        hn = ca.Function("ekf_meas", [zh, dh, eh], [y, H])
+        functions = (
+            predict_function(pred, self.Ts, substeps),
+            innovation_function(measurement_function(pred)),
+            update_function(),
+        )
+        # -O1 for the prediction (the stage Jacobian: 2-3 s of gcc instead of 6 s at -O2)
+        opts = ("-O1", "-O2", "-O2")
+        predict, innovation, update = (
+            (compile_function(f, opt=o) if compile else f) for f, o in zip(functions, opts, strict=True)
+        )
+        # preallocated buffers of the functions (CasADi buffer calls, no conversions; flat
+        # column-major as CasADi stores matrices, with (NZ, NZ) Fortran-order views)
+        self._zb, self._Pb = np.zeros(NZ), np.zeros(NZ * NZ)  # z, P in
+        self._zp, self._Pp = np.zeros(NZ), np.zeros(NZ * NZ)  # predicted z, P
+        self._zu, self._Pu = np.zeros(NZ), np.zeros(NZ * NZ)  # updated z, P
+        self._deltab, self._cmdb = np.zeros(1), np.zeros(1)  # rudder angle at the last sample, command
+        self._envb, self._Qdb, self._yb = self.env.copy(), np.zeros(NZ * NZ), np.zeros(NY)
+        self._rudderb = np.zeros(1)  # the measured rudder angle of the update
+        self._nu, self._H, self._hph, self._Rb = np.zeros(NY), np.zeros(NY * NZ), np.zeros(NY), np.zeros(NY * NY)
+        self._predict = _Bound(
+            predict, (self._zb, self._deltab, self._cmdb, self._envb, self._Pb, self._Qdb), (self._zp, self._Pp)
+        )
+        self._innovation = _Bound(
+            innovation, (self._zb, self._Pb, self._yb, self._rudderb, self._envb), (self._nu, self._H, self._hph)
+        )
+        self._update_all = _Bound(update, (self._zb, self._Pb, self._nu, self._H, self._Rb), (self._zu, self._Pu))
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
         self._Qd_full = self._Qd.copy()
-        self._predict = compile_function(fn, opt="-O1") if compile else fn  # -O1: build 11 s vs 45 s
-        self._meas = compile_function(hn) if compile else hn
+        self._Qdb[:] = self._Qd.ravel(order="F")
         s = self.s
         sd = (
             [max(s.heading_std, s.heading_std_floor)] * 2
@@ -241,6 +271,7 @@ class CurrentEKF:
         times their settings' intensity (1: as set)."""
         self._Qd = self._Qd_full.copy()
         self._Qd[IC.start :, IC.start :] *= scale**2  # the disturbance blocks: the current and all after it
+        self._Qdb[:] = self._Qd.ravel(order="F")
 
     def reset_model_errors(self) -> None:
         """Put the model-error states (the current's share on the glider ``m``, the rudder
@@ -268,25 +299,33 @@ class CurrentEKF:
             self._nu_prev = None
             if not keep:
                 return
-        yh, H = self._meas(self.z, meas.rudder, self.env)
-        yh, H = np.array(yh).ravel(), np.array(H)
-        if keep is not None:
-            y, yh, H = y[keep], yh[keep], H[keep]
-        nu = y - yh
-        HPH = H @ self.P @ H.T
+        self._zb[:] = self.z
+        np.copyto(_fortran(self._Pb), self.P)
+        self._yb[:] = y
+        self._rudderb[0] = meas.rudder
+        self._innovation()  # nu, H, diag(H P H')
         if keep is None:
             if self.s.adapt_noise:
-                self._adapt(nu, np.diag(HPH))
-            R = self.R_used
+                self._adapt(self._nu.copy(), self._hph.copy())
+            self._Rb[:] = self.R_used.ravel(order="F")
+            self._update_all()
+            self.z, self.P = self._zu.copy(), _fortran(self._Pu).copy()
         else:
-            R = self.R_used[np.ix_(keep, keep)]
+            self._update_channels(keep)
+        self._bound()
+
+    def _update_channels(self, keep: list[int]) -> None:
+        """The update with the channels ``keep`` only (numpy), from the innovation buffers."""
+        H = self._H.reshape((NY, NZ), order="F")[keep]
+        nu = self._nu[keep]
+        HPH = H @ self.P @ H.T
+        R = self.R_used[np.ix_(keep, keep)]
         S = HPH + R
         K = np.linalg.solve(S, H @ self.P).T
         self.z = self.z + K @ nu
         I_KH = np.eye(NZ) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
         self.P = 0.5 * (self.P + self.P.T)
-        self._bound()
 
     def _adapt(self, nu: np.ndarray, hph: np.ndarray) -> None:
         """Innovation-based estimate of the measurement noise (per channel): half the mean
@@ -298,8 +337,9 @@ class CurrentEKF:
         a = min(1.0, self.Ts / self.s.noise_window_s)
         if self._nu_prev is not None:
             self._nu_var = (1 - a) * self._nu_var + a * (0.5 * (nu - self._nu_prev) ** 2 - hph)
-            r0 = np.diag(self.R)
-            self.R_used = np.diag(np.clip(self._nu_var, r0, r0 * self.s.max_noise_ratio**2))
+            r0 = self.R.diagonal()
+            # np.clip's arithmetic (and NaN propagation), without its overhead
+            self.R_used = np.diag(np.minimum(np.maximum(self._nu_var, r0), r0 * self.s.max_noise_ratio**2))
         self._nu_prev = nu
 
     def _bound(self) -> None:
@@ -311,7 +351,7 @@ class CurrentEKF:
         if speed > s.max_current_mps:
             self.z[IC] = c * (s.max_current_mps / speed)
         lim = (s.max_yaw_bias_float, s.max_yaw_bias_glider)
-        self.z[IB] = np.clip(self.z[IB], [-lim[0], -lim[1]], lim)
+        self.z[IB] = np.minimum(np.maximum(self.z[IB], (-lim[0], -lim[1])), lim)  # np.clip, cheaper
         self.z[IM] = min(1.0, max(0.0, self.z[IM]))
         self.z[IK] = min(s.max_rudder_gain_error, max(-s.max_rudder_gain_error, self.z[IK]))
         self.z[IJ] = min(s.max_float_yaw_error, max(-s.max_float_yaw_error, self.z[IJ]))
@@ -320,10 +360,12 @@ class CurrentEKF:
         """Predict from the previous sample with the command sent then, update with ``meas``
         (but for its ``invalid`` channels, :data:`MEAS_CHANNELS`).  A non-finite prediction or
         update restarts the filter from ``meas`` (keeping the disturbance estimates)."""
-        z_old, P_old = self.z.copy(), self.P.copy()
-        zn, F = self._predict(self.z, self._delta_prev, cmd_prev, self.env)
-        F = np.array(F)
-        self.z, self.P = np.array(zn).ravel(), F @ self.P @ F.T + self._Qd
+        z_old, P_old = self.z, self.P  # replaced below, never changed in place
+        self._zb[:] = self.z
+        np.copyto(_fortran(self._Pb), self.P)
+        self._deltab[0], self._cmdb[0] = self._delta_prev, cmd_prev
+        self._predict()  # z, F P F' + Qd
+        self.z, self.P = self._zp.copy(), _fortran(self._Pp).copy()
         if np.isfinite(self.z).all() and np.isfinite(self.P).all():
             self._update(meas, invalid)
         if not (np.isfinite(self.z).all() and np.isfinite(self.P).all()):
