@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wdr_control.controllers.base import Measurement
-from wdr_control.estimation import CurrentEKF, EKFSettings, OracleEstimator, PredictionModel
+from wdr_control.estimation import MEAS_CHANNELS, CurrentEKF, EKFSettings, OracleEstimator, PredictionModel
 from wdr_control.estimation.prediction import reduce_state
 from wdr_control.model import make_env
 
@@ -148,3 +148,153 @@ def test_ekf_estimates_rudder_and_float_yaw_response(pred, gain, float_yaw_gain)
     assert est.rudder_gain_error == pytest.approx(gain - 1.0, abs=0.08)
     assert est.float_yaw_error == pytest.approx(float_yaw_gain - 1.0, abs=0.08)
     assert np.all(np.abs(est.yaw_bias) < 0.25 * 0.25 * 0.21 * 10.0 / 30.0)
+
+
+# --- the compiled filter's functions against the construction they replaced ---------------
+
+
+def _old_predict(pred, Ts, substeps):
+    """The prediction as the filter built it before its functions were rewritten: an MX chain
+    of SX RK4 actuator sub-steps of the augmented state, ``F`` by AD of the whole period."""
+    import casadi as ca
+
+    from wdr_control.estimation.ekf_functions import IX, NX, NZ, augmented_inputs
+
+    ne = len(pred.env_nominal)
+    zs, ds, cs, es = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("cmd"), ca.SX.sym("env", ne)
+    q = augmented_inputs(zs, es)
+    xs1, ds1 = pred.step_actuator(
+        zs[IX], ds, cs, q.current, Ts / substeps, 1, q.env, q.yaw_bias, q.gain, q.float_yaw_gain
+    )
+    sub = ca.Function("sub", [zs, ds, cs, es], [ca.vertcat(xs1, zs[NX:]), ds1])
+    z, d, cmd, e = ca.MX.sym("z", NZ), ca.MX.sym("d"), ca.MX.sym("cmd"), ca.MX.sym("env", ne)
+    zk, dk = z, d
+    for _ in range(substeps):
+        zk, dk = sub(zk, dk, cmd, e)
+    return ca.Function("old_predict", [z, d, cmd, e], [zk, ca.jacobian(zk, z)])
+
+
+def _old_meas(pred):
+    """The measurement function as the filter built it before: ``(z, delta, env) -> (y, H)``."""
+    import casadi as ca
+
+    from wdr_control.estimation.ekf_functions import IX, NZ, augmented_inputs
+
+    zh, dh, eh = ca.SX.sym("z", NZ), ca.SX.sym("delta"), ca.SX.sym("env", len(pred.env_nominal))
+    q = augmented_inputs(zh, eh)
+    y = pred.h(zh[IX], dh, q.current, q.env)
+    return ca.Function("old_meas", [zh, dh, eh], [y, ca.jacobian(y, zh)])
+
+
+def _random_point(rng, nz=17):
+    """An augmented state, a rudder angle and command (rad) and an SPD covariance."""
+    z = np.zeros(nz)
+    z[:10] = rng.normal(0.0, 0.1, 10)
+    z[2:4] = rng.uniform(-3.0, 3.0, 2)
+    z[4] = 0.3 + 0.1 * rng.normal()
+    z[10:12] = rng.normal(0.0, 0.1, 2)
+    z[12:14] = rng.normal(0.0, 0.01, 2)
+    z[14] = rng.uniform(0.0, 1.0)
+    z[15:17] = rng.normal(0.0, 0.2, 2)
+    A = rng.normal(size=(nz, nz))
+    return z, rng.uniform(-0.5, 0.5), rng.uniform(-0.7, 0.7), A @ A.T * 1e-3
+
+
+def _rel(a, b):
+    return float(np.max(np.abs(np.asarray(a) - b)) / np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("substeps", [1, 4])
+def test_predict_equals_ad_of_the_expanded_period(pred, substeps):
+    """The prediction with its covariance (forward sensitivities through the RK4 stages) gives
+    the state and ``F P F' + Qd`` of AD through the whole period, to round-off, at random
+    points (every disturbance entry nonzero, the rudder rate-limited or reaching the command)."""
+    from wdr_control.estimation.ekf_functions import predict_function
+
+    old, new = _old_predict(pred, 1.0, substeps), predict_function(pred, 1.0, substeps)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        z, d, cmd, P = _random_point(rng)
+        Qd = np.diag(rng.uniform(1e-8, 1e-5, z.size))
+        zo, F = old(z, d, cmd, pred.env_nominal)
+        zo, F = np.array(zo).ravel(), np.array(F)
+        assert np.abs(F[:10, :10] - np.eye(10)).max() > 1e-3  # a real transition, not the identity
+        zn, Pn = new(z, d, cmd, pred.env_nominal, P, Qd)
+        assert _rel(np.array(zn).ravel(), zo) < 1e-12
+        assert _rel(Pn, F @ P @ F.T + Qd) < 1e-10
+
+
+def test_update_equals_numpy_joseph_form(pred):
+    """The compiled update (innovation, ``diag(H P H')``, gain, Joseph form) gives the numpy
+    filter's numbers to round-off."""
+    from wdr_control.estimation.ekf_functions import innovation_function, measurement_function, update_function
+
+    innovation, update, meas = innovation_function(measurement_function(pred)), update_function(), _old_meas(pred)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        z, d, _, P = _random_point(rng)
+        yh, H = (np.array(a) for a in meas(z, d, pred.env_nominal))
+        y = yh.ravel() + rng.normal(0.0, 0.01, 6)
+        R = np.diag(rng.uniform(1e-5, 1e-3, 6))
+        nu, Hn, hph = (np.array(a) for a in innovation(z, P, y, d, pred.env_nominal))
+        assert np.array_equal(nu.ravel(), y - yh.ravel()) and np.array_equal(Hn, H)
+        assert _rel(hph.ravel(), np.diag(H @ P @ H.T)) < 1e-12
+        K = np.linalg.solve(H @ P @ H.T + R, H @ P).T
+        I_KH = np.eye(z.size) - K @ H
+        P_ref = I_KH @ P @ I_KH.T + K @ R @ K.T
+        zu, Pu = (np.array(a) for a in update(z, P, nu, H, R))
+        assert _rel(zu.ravel(), z + K @ nu.ravel()) < 1e-12
+        assert _rel(Pu, 0.5 * (P_ref + P_ref.T)) < 1e-10
+        assert np.array_equal(Pu, Pu.T)
+
+
+def test_prediction_code_is_small(pred):
+    """The prediction's generated code holds one right-hand-side Jacobian (called per RK4
+    stage), not the expanded Jacobian of the period (1.78 MB of C before): at most 12 000
+    operations in the stage, 400 in the period's function, whatever the step count."""
+    from wdr_control.estimation.ekf_functions import predict_function, stage_function
+
+    assert stage_function(pred).n_instructions() < 12_000
+    assert predict_function(pred, 1.0, 4).n_instructions() < 400
+    assert predict_function(pred, 1.0, 8).n_instructions() < 800
+
+
+@pytest.mark.parametrize("invalid", [(), ("psi_glider", "float_ve"), tuple(MEAS_CHANNELS)])
+def test_step_equals_the_old_filter(pred, invalid):
+    """Two steps of the (uncompiled) filter from a random state give the old filter's state,
+    covariance and noise estimate: predict by AD of the period, ``F P F' + Qd``, the numpy
+    update with the noise adaptation (all channels valid), or the valid channels only."""
+    ekf, ref = CurrentEKF(pred, 1.0, compile=False), CurrentEKF(pred, 1.0, compile=False)
+    old, meas_fn = _old_predict(pred, 1.0, 4), _old_meas(pred)
+    rng = np.random.default_rng(6)
+    z, d, cmd, P = _random_point(rng)
+    for f in (ekf, ref):
+        f.z, f.P, f._delta_prev = z.copy(), P.copy(), d
+    for k in range(2):
+        ym = np.array(meas_fn(ref.z, d, pred.env_nominal)[0]).ravel() + rng.normal(0.0, 0.01, 6)
+        meas = Measurement(float(k), *ym[:4], ym[4], ym[5], d, np.zeros(12), np.zeros(8))
+        ekf.step(meas, cmd, invalid)
+        # the old filter, written out
+        zp, F = old(ref.z, ref._delta_prev, cmd, ref.env)
+        zr, Pr = np.array(zp).ravel(), np.array(F) @ ref.P @ np.array(F).T + ref._Qd
+        keep = [i for i, c in enumerate(MEAS_CHANNELS) if c not in invalid]
+        if invalid:
+            ref._nu_prev = None
+        if keep:
+            yh, H = (np.array(a) for a in meas_fn(zr, d, ref.env))
+            nu, H = (ym - yh.ravel())[keep], H[keep]
+            if not invalid:
+                ref._adapt(nu, np.diag(H @ Pr @ H.T))
+            R = ref.R_used[np.ix_(keep, keep)]
+            K = np.linalg.solve(H @ Pr @ H.T + R, H @ Pr).T
+            I_KH = np.eye(zr.size) - K @ H
+            zr, Pr = zr + K @ nu, I_KH @ Pr @ I_KH.T + K @ R @ K.T
+            Pr = 0.5 * (Pr + Pr.T)
+        ref.z, ref.P = zr, Pr
+        if keep:
+            ref._bound()
+        ref._delta_prev = d
+        assert _rel(ekf.z, ref.z) < 1e-10
+        assert _rel(ekf.P, ref.P) < 1e-10
+        assert _rel(ekf.R_used, ref.R_used) < 1e-10
+    assert (ekf._nu_prev is None) == bool(invalid)
