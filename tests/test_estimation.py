@@ -249,12 +249,13 @@ def test_update_equals_numpy_joseph_form(pred):
 
 
 def test_prediction_code_is_small(pred):
-    """The prediction's generated code holds one right-hand-side Jacobian (called per RK4
-    stage), not the expanded Jacobian of the period (1.78 MB of C before): at most 12 000
-    operations in the stage, 400 in the period's function, whatever the step count."""
+    """The prediction's generated code holds one right-hand-side Jacobian with the sensitivity
+    product (called per RK4 stage), not the expanded Jacobian of the period (1.78 MB of C
+    before): at most 13 000 operations in the stage, 100 per sub-step in the period's MX
+    function."""
     from wdr_control.estimation.ekf_functions import predict_function, stage_function
 
-    assert stage_function(pred).n_instructions() < 12_000
+    assert stage_function(pred).n_instructions() < 13_000
     assert predict_function(pred, 1.0, 4).n_instructions() < 400
     assert predict_function(pred, 1.0, 8).n_instructions() < 800
 

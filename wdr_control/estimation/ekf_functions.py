@@ -11,11 +11,12 @@ at the maximum rate, :func:`~wdr_control.plant.actuator.rudder_after_step`, inde
 The transition Jacobian ``F = d z_next / d z`` comes from forward sensitivities: RK4
 (:func:`~wdr_control.numerics.rk4.rk4`) of the variational equation
 ``S' = G_x S + [0 | G_w]`` with ``S = d xr / d z`` (10 x NZ, ``S(0) = [I 0]``) and
-``G = d xr_dot / d z`` the augmented right-hand side's Jacobian
-(:func:`stage_function`, one SX function called per RK4 stage), integrated alongside
-``xr``.  That is exactly the derivative of the discretised prediction (the same numbers, to
-round-off, as AD of the whole period), with generated code the size of one right-hand-side
-Jacobian.  The covariance ``P_pred = F P F' + Qd`` is formed in the same function, so no
+``G = [G_x | G_w] = d xr_dot / d z`` the augmented right-hand side's Jacobian
+(:func:`stage_function`: one SX function, the right-hand side and ``S_dot``, called per RK4
+stage), integrated alongside ``xr``.  That is exactly the derivative of the discretised
+prediction (the same numbers, to round-off, as AD of the whole period), with generated code
+the size of one right-hand-side Jacobian (11 000 operations; AD through the period's chain
+of sub-steps generated 1.78 MB of C).  The covariance ``P_pred = F P F' + Qd`` is formed in the same function, so no
 Jacobian leaves C.
 
 Measurement update (:func:`innovation_function`, :func:`update_function`): ``nu = y - h(z)``,
@@ -65,11 +66,16 @@ def augmented_rhs(pred: PredictionModel, z, rudder, env):
 
 
 def stage_function(pred: PredictionModel) -> ca.Function:
-    """SX ``(z, rudder, env) -> (xr_dot, G)``: :func:`augmented_rhs` and its Jacobian
-    ``G = d xr_dot / d z`` (10 x NZ, sparse)."""
+    """SX ``(z, rudder, env, S) -> (xr_dot, S_dot)``: :func:`augmented_rhs` and the
+    variational equation ``S_dot = G_x S + [0 | G_w]`` of the sensitivity ``S = d xr / d z``
+    (10 x NZ), ``G = [G_x | G_w] = d xr_dot / d z`` (sparse), common subexpressions merged
+    (``ca.cse``: the same operations, fewer of them)."""
     z, d, e = ca.SX.sym("z", NZ), ca.SX.sym("rudder"), ca.SX.sym("env", len(pred.env_nominal))
+    S = ca.SX.sym("S", NX, NZ)
     f = augmented_rhs(pred, z, d, e)
-    return ca.Function("ekf_stage", [z, d, e], [f, ca.jacobian(f, z)], ["z", "rudder", "env"], ["xr_dot", "G"])
+    G = ca.jacobian(f, z)
+    S_dot = ca.mtimes(G[:, :NX], S) + ca.horzcat(ca.SX(NX, NX), G[:, NX:])
+    return ca.Function("ekf_stage", [z, d, e, S], ca.cse([f, S_dot]), ["z", "rudder", "env", "S"], ["xr_dot", "S_dot"])
 
 
 def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> ca.Function:
@@ -81,12 +87,11 @@ def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> c
     z0, delta, cmd = ca.MX.sym("z", NZ), ca.MX.sym("delta"), ca.MX.sym("cmd")
     env, P, Qd = ca.MX.sym("env", ne), ca.MX.sym("P", NZ, NZ), ca.MX.sym("Qd", NZ, NZ)
     w = z0[NX:]
-    fixed = ca.horzcat(ca.MX(NW, NX), ca.MX.eye(NW))  # d w / d z: the random walks
 
     def rhs(X, rudder):
         """The state and its sensitivity side by side, ``X = [xr | S]`` (10 x (1 + NZ))."""
-        f, G = stage(ca.vertcat(X[:, 0], w), rudder, env)
-        return ca.horzcat(f, ca.mtimes(G, ca.vertcat(X[:, 1:], fixed)))
+        f, S_dot = stage(ca.vertcat(X[:, 0], w), rudder, env, X[:, 1:])
+        return ca.horzcat(f, S_dot)
 
     h = float(period_s) / substeps
     X = ca.horzcat(z0[IX], ca.MX.eye(NX), ca.MX(NX, NW))
@@ -95,7 +100,7 @@ def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> c
         d_new = rudder_after_step(pred.params, d, cmd, h)
         X = rk4(rhs, X, h, d, 0.5 * (d + d_new), d_new)
         d = d_new
-    F = ca.vertcat(X[:, 1:], fixed)
+    F = ca.vertcat(X[:, 1:], ca.horzcat(ca.MX(NW, NX), ca.MX.eye(NW)))  # the random walks: identity
     P_next = ca.mtimes(ca.mtimes(F, P), F.T) + Qd
     return ca.Function(
         "ekf_predict_cov",

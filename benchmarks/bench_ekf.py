@@ -1,0 +1,370 @@
+"""The NMPC's estimator (``CurrentEKF``) on the default study, this checkout against another one.
+
+    python benchmarks/bench_ekf.py --base /work/base [--repeats 3] [--no-callgrind] [--no-cold]
+
+Every measurement runs in a subprocess of each checkout (``PYTHONPATH`` set to it, one shared
+warm compile cache); old and new alternate.
+
+1. Closed loop: the default study's NMPC in each checkout; every call of its EKF (``reset``,
+   ``step``, ``scale_disturbance_walks``, ``reset_model_errors``) is recorded with its inputs
+   and the filter's state and covariance after it, with the CPU time of each ``step`` inside
+   the loop (the NMPC's solver between two steps evicts the caches).  The runs' heading and
+   command traces are compared (max difference: round-off of the rewritten arithmetic,
+   grown through the closed loop).
+2. Replay: the old checkout's recorded calls are replayed on a filter built alone
+   (``--repeats`` times per checkout, interleaved): CPU time of ``step`` (median, p99) and the
+   largest difference of ``z`` and ``P`` to the recording.
+3. Instructions (``valgrind --tool=callgrind``, repeatable under load): the replay's first
+   ``--callgrind-steps`` steps with collection on inside the compiled EKF functions only
+   (``ekf_*``): instructions per call of each.
+4. Cold build: the filter built in an empty cache folder: gcc seconds per function.
+
+Prints the figures and the ratios new / old, writes ``benchmarks/results/ekf.json``
+(format: ``benchmarks/report.py``).  Targets (issue 22): step median <= 0.25 ms CPU, the
+prediction's cold build <= 3 s, results equal to the old filter to round-off.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+STUDY = ROOT / "studies" / "default.toml"
+#: closed-loop trace columns compared between the checkouts
+TRACES = ("psi_float_deg", "psi_glider_deg", "rudder_cmd_deg", "rudder_deg")
+
+
+# --- children (run with PYTHONPATH set to one checkout) ------------------------------------
+
+
+def _meas_row(m) -> list[float]:
+    return [m.t_s, m.psi_float, m.psi_glider, m.r_float, m.r_glider, m.float_vn, m.float_ve, m.rudder]
+
+
+def child_record(out: str) -> None:
+    """Closed loop of the default study's NMPC, its EKF calls recorded into ``out`` (npz)."""
+    import dataclasses
+    import time
+
+    from wdr_control.settings import load_study
+    from wdr_control.simulation import make_controller, simulate
+
+    study = load_study(STUDY)
+    spec = next(s for s in study.controllers if s.type == "nmpc")
+    ctl = make_controller(spec, study)
+    ekf = ctl.estimator
+    rec: dict[str, list] = {k: [] for k in ("kind", "arg", "invalid", "meas", "x_true", "env", "z", "P", "cpu")}
+
+    def log(kind, meas, arg, invalid, cpu=0.0):
+        rec["kind"].append(kind)
+        rec["arg"].append(float(arg))
+        rec["invalid"].append(",".join(invalid))
+        rec["meas"].append(_meas_row(meas) if meas is not None else [np.nan] * 8)
+        rec["x_true"].append(np.asarray(meas.x_true, float) if meas is not None else np.full(12, np.nan))
+        rec["env"].append(np.asarray(meas.env, float) if meas is not None else np.full(len(ekf.env), np.nan))
+        rec["z"].append(ekf.z.copy())
+        rec["P"].append(ekf.P.copy())
+        rec["cpu"].append(cpu)
+
+    step, reset, scale, rme = ekf.step, ekf.reset, ekf.scale_disturbance_walks, ekf.reset_model_errors
+
+    def rec_step(meas, cmd_prev, invalid=()):
+        t0 = time.process_time()
+        est = step(meas, cmd_prev, invalid)
+        log("step", meas, cmd_prev, invalid, time.process_time() - t0)
+        return est
+
+    def rec_reset(meas, keep_noise=False, invalid=()):
+        reset(meas, keep_noise, invalid)
+        log("reset", meas, keep_noise, invalid)
+
+    def rec_scale(s):
+        scale(s)
+        log("scale", None, s, ())
+
+    def rec_rme():
+        rme()
+        log("rme", None, 0.0, ())
+
+    ekf.step, ekf.reset, ekf.scale_disturbance_walks, ekf.reset_model_errors = rec_step, rec_reset, rec_scale, rec_rme
+    res = simulate(study, ctl)
+    setup = {
+        "settings": dataclasses.asdict(ctl.ekf),
+        "period_s": ctl.period_s,
+        "substeps": ctl.ekf_substeps,
+        "current_on_glider": ctl.current_on_glider,
+    }
+    np.savez(
+        out,
+        setup=json.dumps(setup),
+        **{k: np.asarray(v) for k, v in rec.items()},
+        **{f"trace_{c}": np.asarray(res.columns[c], float) for c in TRACES},
+    )
+
+
+def _standalone_ekf(rec, compile: bool = True):
+    """The recorded filter, built alone (no NMPC)."""
+    from wdr_control.estimation import CurrentEKF, EKFSettings, PredictionModel
+    from wdr_control.settings import load_study
+    from wdr_control.simulation import study_envs
+
+    setup = json.loads(str(rec["setup"]))
+    study = load_study(STUDY)
+    spec = next(s for s in study.controllers if s.type == "nmpc")
+    design = spec.model or study.model
+    _, env_nom = study_envs(study, design)
+    pred = PredictionModel(design, env_nom, current_on_glider=setup["current_on_glider"])
+    return CurrentEKF(pred, setup["period_s"], EKFSettings(**setup["settings"]), setup["substeps"], compile=compile)
+
+
+def _replay(ekf, rec, steps: int | None = None):
+    """Replay the recorded calls (the first ``steps`` steps); (step CPU ms, max rel diff of
+    ``z`` (to ``max(|z|, 1e-3)``) and of ``P`` (to ``max |P|``) to the recording)."""
+    import time
+
+    from wdr_control.plant.sensors import Measurement
+
+    cpu, dz, dP, n, started = [], 0.0, 0.0, 0, False
+    for i, kind in enumerate(rec["kind"]):
+        m = rec["meas"][i]
+        meas = Measurement(*m[:7], m[7], rec["x_true"][i], rec["env"][i]) if kind in ("step", "reset") else None
+        invalid = tuple(c for c in str(rec["invalid"][i]).split(",") if c)
+        if kind == "step":
+            if steps is not None and n >= steps:
+                break
+            n += 1
+            t0 = time.process_time()
+            ekf.step(meas, float(rec["arg"][i]), invalid)
+            cpu.append((time.process_time() - t0) * 1e3)
+        elif kind == "reset":
+            ekf.reset(meas, bool(rec["arg"][i]), invalid)
+            started = True  # compared from here on (a second pass starts from the first's end)
+        elif kind == "scale":
+            ekf.scale_disturbance_walks(float(rec["arg"][i]))
+        else:
+            ekf.reset_model_errors()
+        if not started:
+            continue
+        z, P = rec["z"][i], rec["P"][i]
+        dz = max(dz, float(np.max(np.abs(ekf.z - z) / np.maximum(np.abs(z), 1e-3))))
+        dP = max(dP, float(np.max(np.abs(ekf.P - P)) / np.max(np.abs(P))))
+    return cpu, dz, dP
+
+
+def child_replay(recording: str, passes: str) -> None:
+    rec = np.load(recording)
+    ekf = _standalone_ekf(rec)
+    cpu, dz, dP = [], 0.0, 0.0
+    for _ in range(int(passes)):
+        c, dz, dP = _replay(ekf, rec)
+        cpu += c
+    print(json.dumps({"step_cpu_ms": cpu, "max_rel_z": dz, "max_rel_P": dP}))
+
+
+def child_callgrind(recording: str, steps: str) -> None:
+    rec = np.load(recording)
+    _replay(_standalone_ekf(rec), rec, int(steps))
+
+
+def child_cold() -> None:
+    from wdr_control.numerics import compile_cache
+
+    rec = np.load(os.environ["BENCH_EKF_RECORDING"])
+    with compile_cache.recording_builds() as log:
+        _standalone_ekf(rec)
+    print(json.dumps({"builds": log.builds}))
+
+
+# --- parent ----------------------------------------------------------------------------------
+
+
+def _child(tree: Path, *args, env=None, wrapper=()) -> str:
+    environ = {**os.environ, "PYTHONPATH": str(tree), **(env or {})}
+    cmd = [*wrapper, sys.executable, str(Path(__file__).resolve()), "--child", *map(str, args)]
+    out = subprocess.run(cmd, env=environ, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{out.stderr[-3000:]}")
+    return out.stdout
+
+
+def _last_json(text: str) -> dict:
+    return json.loads(text.strip().splitlines()[-1])
+
+
+#: the entry points of the compiled EKF functions, old and new (callgrind's collection is on
+#: inside them: a glob would also toggle at their internal functions)
+ENTRIES = ("ekf_predict", "ekf_meas", "ekf_predict_cov", "ekf_innovation", "ekf_update")
+
+
+def _callgrind(tree: Path, recording: Path, steps: int, work: Path) -> dict[str, float]:
+    """Instructions per step in each compiled EKF function (:data:`ENTRIES`), over the first
+    ``steps`` replayed steps (each calls each of its checkout's functions once)."""
+    out = work / f"callgrind.{tree.name}.out"
+    toggles = [f"--toggle-collect={e}" for e in ENTRIES]
+    wrapper = ("valgrind", "--tool=callgrind", "--collect-atstart=no", *toggles, f"--callgrind-out-file={out}")
+    _child(tree, "callgrind", recording, steps, wrapper=wrapper)
+    text = subprocess.run(
+        ["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(out)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    per_call: dict[str, float] = {}
+    for line in text.splitlines():
+        m = re.match(r"\s*([\d,]+)\s.*?:(\w+) \[", line)
+        if m and m.group(2) in ENTRIES:
+            per_call[m.group(2)] = int(m.group(1).replace(",", "")) / steps
+    return per_call
+
+
+def _stats(v) -> tuple[float, float]:
+    return float(np.median(v)), float(np.percentile(v, 99))
+
+
+def main(argv=None) -> int:
+    if argv is None and len(sys.argv) > 1 and sys.argv[1] == "--child":
+        {"record": child_record, "replay": child_replay, "callgrind": child_callgrind, "cold": child_cold}[sys.argv[2]](
+            *sys.argv[3:]
+        )
+        return 0
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", required=True, type=Path, help="checkout of the code to compare with (old)")
+    ap.add_argument("--repeats", type=int, default=3, help="interleaved replays per checkout")
+    ap.add_argument("--passes", type=int, default=2, help="replays of the whole recording per child")
+    ap.add_argument("--callgrind-steps", type=int, default=50)
+    ap.add_argument("--no-callgrind", action="store_true")
+    ap.add_argument("--no-cold", action="store_true")
+    ap.add_argument("--note", default="", help="recorded in the JSON (e.g. how busy the machine was)")
+    args = ap.parse_args(argv)
+    trees = {"old": args.base.resolve(), "new": ROOT}
+    work = Path(tempfile.mkdtemp(prefix="bench-ekf-"))
+    try:
+        return _main(args, trees, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _main(args, trees: dict[str, Path], work: Path) -> int:
+    sys.path.insert(0, str(HERE))
+    from report import column, figure, write_result
+
+    recs = {k: work / f"{k}.npz" for k in trees}
+    for k, tree in trees.items():  # also warms the cache
+        _child(tree, "record", recs[k])
+    loops = {k: np.load(p) for k, p in recs.items()}
+    trace_diff = {c: float(np.nanmax(np.abs(loops["new"][f"trace_{c}"] - loops["old"][f"trace_{c}"]))) for c in TRACES}
+    in_loop = {k: 1e3 * np.asarray(v["cpu"])[np.asarray(v["kind"]) == "step"] for k, v in loops.items()}
+    print("closed loop, max difference new - old: " + ", ".join(f"{c} {d:.2e}" for c, d in trace_diff.items()))
+
+    replay = {k: [] for k in trees}
+    diffs = {}
+    for _ in range(args.repeats):
+        for k, tree in trees.items():
+            r = _last_json(_child(tree, "replay", recs["old"], args.passes))
+            replay[k] += r["step_cpu_ms"]
+            diffs[k] = (r["max_rel_z"], r["max_rel_P"])
+    print(f"replay of the old loop, max rel diff to it: new z {diffs['new'][0]:.2e}, P {diffs['new'][1]:.2e}")
+
+    rows = []
+    for label, data in (("step in the closed loop", in_loop), ("step, replayed", replay)):
+        (om, op), (nm, np99) = _stats(data["old"]), _stats(data["new"])
+        rows.append(
+            {"measure": label, "old_median": om, "old_p99": op, "new_median": nm, "new_p99": np99, "ratio": nm / om}
+        )
+        print(
+            f"{label:24s} old median {om:.3f} ms p99 {op:.3f} | new median {nm:.3f} ms p99 {np99:.3f} | {nm / om:.3f}"
+        )
+    step_cols = [
+        column("measure", "CurrentEKF.step, CPU"),
+        column("old_median", "old, median", "ms"),
+        column("old_p99", "old, p99", "ms"),
+        column("new_median", "new, median", "ms"),
+        column("new_p99", "new, p99", "ms"),
+        column("ratio", "median new / old"),
+    ]
+    tables = [{"title": "CurrentEKF.step on the default study", "columns": step_cols, "rows": rows}]
+    figures = [
+        figure("step median (replay), new", rows[1]["new_median"], "ms", "<= 0.25 ms"),
+        figure("step median (replay): new / old", rows[1]["ratio"]),
+        figure("replay: max rel diff of z to the old filter", diffs["new"][0]),
+        figure("replay: max rel diff of P to the old filter", diffs["new"][1]),
+        *(figure(f"closed loop: max |new - old| of {c}", d, "deg") for c, d in trace_diff.items()),
+    ]
+
+    if not args.no_callgrind and shutil.which("valgrind"):
+        ir = {k: _callgrind(tree, recs["old"], args.callgrind_steps, work) for k, tree in trees.items()}
+        ir_rows = [{"checkout": k, "function": f, "instructions": v} for k in trees for f, v in sorted(ir[k].items())]
+        for r in ir_rows:
+            print(f"instructions per call: {r['checkout']:3s} {r['function']:18s} {r['instructions']:12,.0f}")
+        total = {k: sum(v.values()) for k, v in ir.items()}
+        tables.append(
+            {
+                "title": f"instructions per call (callgrind, {args.callgrind_steps} replayed steps)",
+                "columns": [
+                    column("checkout", "checkout"),
+                    column("function", "compiled function"),
+                    column("instructions", "instructions per call"),
+                ],
+                "rows": ir_rows,
+            }
+        )
+        figures += [
+            figure("compiled EKF instructions per step, old", total["old"]),
+            figure("compiled EKF instructions per step, new", total["new"]),
+            figure("compiled EKF instructions per step: new / old", total["new"] / total["old"]),
+        ]
+        print(f"compiled EKF instructions per step: old {total['old']:,.0f} new {total['new']:,.0f}")
+
+    if not args.no_cold:
+        builds = {}
+        for k, tree in trees.items():
+            cache = Path(tempfile.mkdtemp(prefix="ekf-cold-", dir=work))
+            out = _child(tree, "cold", env={"WDR_CONTROL_CACHE": str(cache), "BENCH_EKF_RECORDING": str(recs["old"])})
+            builds[k] = _last_json(out)["builds"]
+        cold_rows = [{"checkout": k, "function": n, "build_s": s} for k in trees for n, s in builds[k]]
+        for r in cold_rows:
+            print(f"cold build: {r['checkout']:3s} {r['function']:18s} {r['build_s']:6.1f} s")
+        tables.append(
+            {
+                "title": "cold build of the filter's functions (empty cache folder)",
+                "columns": [
+                    column("checkout", "checkout"),
+                    column("function", "function"),
+                    column("build_s", "gcc", "s"),
+                ],
+                "rows": cold_rows,
+            }
+        )
+        pred_s = {k: max(s for n, s in builds[k] if n.startswith("ekf_predict")) for k in trees}
+        figures += [
+            figure("cold build of the prediction, old", pred_s["old"], "s"),
+            figure("cold build of the prediction, new", pred_s["new"], "s", "<= 3 s"),
+            figure("cold build of the filter, new", sum(s for _, s in builds["new"]), "s"),
+        ]
+
+    path = write_result(
+        "ekf",
+        "The NMPC's estimator, this checkout against another (benchmarks/bench_ekf.py)",
+        f"python benchmarks/bench_ekf.py --base <old> --repeats {args.repeats} --passes {args.passes}",
+        tables,
+        figures,
+        settings={"base": str(args.base), "repeats": args.repeats, "passes": args.passes, "study": "default"},
+        note=args.note,
+    )
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
