@@ -17,7 +17,8 @@ warm compile cache); old and new alternate.
 3. Instructions (``valgrind --tool=callgrind``, repeatable under load): the replay's first
    ``--callgrind-steps`` steps with collection on inside the compiled EKF functions only
    (``ekf_*``): instructions per call of each.
-4. Cold build: the filter built in an empty cache folder: gcc seconds per function.
+4. Cold build: the filter built in an empty cache folder: per function the build's seconds
+   and the compiler's CPU seconds (the figure that a busy machine does not inflate).
 
 Prints the figures and the ratios new / old, writes ``benchmarks/results/ekf.json``
 (format: ``benchmarks/report.py``).  Targets (issue 22): step median <= 0.25 ms CPU, the
@@ -178,12 +179,29 @@ def child_callgrind(recording: str, steps: str) -> None:
 
 
 def child_cold() -> None:
-    from wdr_control.numerics import compile_cache
+    """Build the filter in the (empty) cache folder of ``$WDR_CONTROL_CACHE``; per function
+    the build's wall seconds and the compiler's CPU seconds (``RUSAGE_CHILDREN``: robust on a
+    busy machine)."""
+    import resource
+
+    from wdr_control.estimation import ekf
 
     rec = np.load(os.environ["BENCH_EKF_RECORDING"])
-    with compile_cache.recording_builds() as log:
-        _standalone_ekf(rec)
-    print(json.dumps({"builds": log.builds}))
+    compile_function, builds = ekf.compile_function, []
+
+    def timed(fn, **kw):
+        import time
+
+        t0, c0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
+        out = compile_function(fn, **kw)
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+        builds.append((fn.name(), time.perf_counter() - t0, cpu))
+        return out
+
+    ekf.compile_function = timed  # both checkouts' filters call it by this name
+    _standalone_ekf(rec)
+    print(json.dumps({"builds": builds}))
 
 
 # --- parent ----------------------------------------------------------------------------------
@@ -204,7 +222,7 @@ def _last_json(text: str) -> dict:
 
 #: the entry points of the compiled EKF functions, old and new (callgrind's collection is on
 #: inside them: a glob would also toggle at their internal functions)
-ENTRIES = ("ekf_predict", "ekf_meas", "ekf_predict_cov", "ekf_innovation", "ekf_update")
+ENTRIES = ("ekf_predict", "ekf_meas", "ekf_innovation", "ekf_update")
 
 
 def _callgrind(tree: Path, recording: Path, steps: int, work: Path) -> dict[str, float]:
@@ -332,25 +350,28 @@ def _main(args, trees: dict[str, Path], work: Path) -> int:
             cache = Path(tempfile.mkdtemp(prefix="ekf-cold-", dir=work))
             out = _child(tree, "cold", env={"WDR_CONTROL_CACHE": str(cache), "BENCH_EKF_RECORDING": str(recs["old"])})
             builds[k] = _last_json(out)["builds"]
-        cold_rows = [{"checkout": k, "function": n, "build_s": s} for k in trees for n, s in builds[k]]
+        cold_rows = [{"checkout": k, "function": n, "wall_s": w, "cpu_s": c} for k in trees for n, w, c in builds[k]]
         for r in cold_rows:
-            print(f"cold build: {r['checkout']:3s} {r['function']:18s} {r['build_s']:6.1f} s")
+            print(
+                f"cold build: {r['checkout']:3s} {r['function']:18s} {r['wall_s']:6.1f} s, gcc CPU {r['cpu_s']:6.1f} s"
+            )
         tables.append(
             {
                 "title": "cold build of the filter's functions (empty cache folder)",
                 "columns": [
                     column("checkout", "checkout"),
                     column("function", "function"),
-                    column("build_s", "gcc", "s"),
+                    column("wall_s", "build", "s"),
+                    column("cpu_s", "gcc CPU", "s"),
                 ],
                 "rows": cold_rows,
             }
         )
-        pred_s = {k: max(s for n, s in builds[k] if n.startswith("ekf_predict")) for k in trees}
+        pred_cpu = {k: sum(c for n, _, c in builds[k] if n == "ekf_predict") for k in trees}
         figures += [
-            figure("cold build of the prediction, old", pred_s["old"], "s"),
-            figure("cold build of the prediction, new", pred_s["new"], "s", "<= 3 s"),
-            figure("cold build of the filter, new", sum(s for _, s in builds["new"]), "s"),
+            figure("cold build of the prediction (gcc CPU), old", pred_cpu["old"], "s"),
+            figure("cold build of the prediction (gcc CPU), new", pred_cpu["new"], "s", "<= 3 s"),
+            figure("cold build of the filter (gcc CPU), new", sum(c for _, _, c in builds["new"]), "s"),
         ]
 
     path = write_result(

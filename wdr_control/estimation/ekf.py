@@ -202,7 +202,7 @@ class CurrentEKF:
             innovation_function(measurement_function(pred)),
             update_function(),
         )
-        # -O1 for the prediction (the stage Jacobian: 2-3 s of gcc instead of 6 s at -O2)
+        # -O1 for the prediction: about 3 s of gcc CPU; -O2 builds twice as long for 15 % faster code
         opts = ("-O1", "-O2", "-O2")
         predict, innovation, update = (
             (compile_function(f, opt=o) if compile else f) for f, o in zip(functions, opts, strict=True)
@@ -299,7 +299,7 @@ class CurrentEKF:
             self._nu_prev = None
             if not keep:
                 return
-        self._zb[:] = self.z
+        self._zb[:], self._envb[:] = self.z, self.env
         np.copyto(_fortran(self._Pb), self.P)
         self._yb[:] = y
         self._rudderb[0] = meas.rudder
@@ -361,7 +361,7 @@ class CurrentEKF:
         (but for its ``invalid`` channels, :data:`MEAS_CHANNELS`).  A non-finite prediction or
         update restarts the filter from ``meas`` (keeping the disturbance estimates)."""
         z_old, P_old = self.z, self.P  # replaced below, never changed in place
-        self._zb[:] = self.z
+        self._zb[:], self._envb[:] = self.z, self.env
         np.copyto(_fortran(self._Pb), self.P)
         self._deltab[0], self._cmdb[0] = self._delta_prev, cmd_prev
         self._predict()  # z, F P F' + Qd

@@ -103,7 +103,7 @@ def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> c
     F = ca.vertcat(X[:, 1:], ca.horzcat(ca.MX(NW, NX), ca.MX.eye(NW)))  # the random walks: identity
     P_next = ca.mtimes(ca.mtimes(F, P), F.T) + Qd
     return ca.Function(
-        "ekf_predict_cov",
+        "ekf_predict",
         [z0, delta, cmd, env, P, Qd],
         [ca.vertcat(X[:, 0], w), ca.densify(P_next)],
         ["z", "delta", "cmd", "env", "P", "Qd"],
