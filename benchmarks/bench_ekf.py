@@ -14,9 +14,9 @@ warm compile cache); old and new alternate.
 2. Replay: the old checkout's recorded calls are replayed on a filter built alone
    (``--repeats`` times per checkout, interleaved): CPU time of ``step`` (median, p99) and the
    largest difference of ``z`` and ``P`` to the recording.
-3. Instructions (``valgrind --tool=callgrind``, repeatable under load): the replay's first
-   ``--callgrind-steps`` steps with collection on inside the compiled EKF functions only
-   (``ekf_*``): instructions per call of each.
+3. Instructions (``valgrind --tool=callgrind``, repeatable under load): a replay of 10 +
+   ``--callgrind-steps`` steps less one of 10 gives the instructions of a whole ``step``
+   (Python and numpy included); the compiled EKF functions' inclusive counts, those per call.
 4. Cold build: the filter built in an empty cache folder: per function the build's seconds
    and the compiler's CPU seconds (the figure that a busy machine does not inflate).
 
@@ -129,7 +129,7 @@ def _standalone_ekf(rec, compile: bool = True):
     return CurrentEKF(pred, setup["period_s"], EKFSettings(**setup["settings"]), setup["substeps"], compile=compile)
 
 
-def _replay(ekf, rec, steps: int | None = None):
+def _replay(ekf, rec, steps: int | None = None, compare: bool = True):
     """Replay the recorded calls (the first ``steps`` steps); (step CPU ms, max rel diff of
     ``z`` (to ``max(|z|, 1e-3)``) and of ``P`` (to ``max |P|``) to the recording)."""
     import time
@@ -155,7 +155,7 @@ def _replay(ekf, rec, steps: int | None = None):
             ekf.scale_disturbance_walks(float(rec["arg"][i]))
         else:
             ekf.reset_model_errors()
-        if not started:
+        if not (started and compare):
             continue
         z, P = rec["z"][i], rec["P"][i]
         dz = max(dz, float(np.max(np.abs(ekf.z - z) / np.maximum(np.abs(z), 1e-3))))
@@ -164,7 +164,7 @@ def _replay(ekf, rec, steps: int | None = None):
 
 
 def child_replay(recording: str, passes: str) -> None:
-    rec = np.load(recording)
+    rec = dict(np.load(recording))  # arrays, not a lazy zip
     ekf = _standalone_ekf(rec)
     cpu, dz, dP = [], 0.0, 0.0
     for _ in range(int(passes)):
@@ -174,8 +174,8 @@ def child_replay(recording: str, passes: str) -> None:
 
 
 def child_callgrind(recording: str, steps: str) -> None:
-    rec = np.load(recording)
-    _replay(_standalone_ekf(rec), rec, int(steps))
+    rec = dict(np.load(recording))  # arrays, not a lazy zip
+    _replay(_standalone_ekf(rec), rec, int(steps), compare=False)
 
 
 def child_cold() -> None:
@@ -186,7 +186,7 @@ def child_cold() -> None:
 
     from wdr_control.estimation import ekf
 
-    rec = np.load(os.environ["BENCH_EKF_RECORDING"])
+    rec = dict(np.load(os.environ["BENCH_EKF_RECORDING"]))
     compile_function, builds = ekf.compile_function, []
 
     def timed(fn, **kw):
@@ -220,30 +220,38 @@ def _last_json(text: str) -> dict:
     return json.loads(text.strip().splitlines()[-1])
 
 
-#: the entry points of the compiled EKF functions, old and new (callgrind's collection is on
-#: inside them: a glob would also toggle at their internal functions)
+#: the entry points of the compiled EKF functions, old and new
 ENTRIES = ("ekf_predict", "ekf_meas", "ekf_innovation", "ekf_update")
 
 
-def _callgrind(tree: Path, recording: Path, steps: int, work: Path) -> dict[str, float]:
-    """Instructions per step in each compiled EKF function (:data:`ENTRIES`), over the first
-    ``steps`` replayed steps (each calls each of its checkout's functions once)."""
-    out = work / f"callgrind.{tree.name}.out"
-    toggles = [f"--toggle-collect={e}" for e in ENTRIES]
-    wrapper = ("valgrind", "--tool=callgrind", "--collect-atstart=no", *toggles, f"--callgrind-out-file={out}")
-    _child(tree, "callgrind", recording, steps, wrapper=wrapper)
+def _instructions(tree: Path, recording: Path, steps: int, out: Path) -> tuple[int, dict[str, int]]:
+    """Callgrind of the replay's first ``steps`` steps (after the set-up and the reset):
+    (total instructions, inclusive instructions of each of :data:`ENTRIES` called)."""
+    wrapper = ("valgrind", "--tool=callgrind", f"--callgrind-out-file={out}")
+    env = {"PYTHONHASHSEED": "0", "OPENBLAS_NUM_THREADS": "1"}  # no spinning BLAS threads
+    _child(tree, "callgrind", recording, steps, env=env, wrapper=wrapper)
     text = subprocess.run(
         ["callgrind_annotate", "--inclusive=yes", "--threshold=100", str(out)],
         capture_output=True,
         text=True,
         check=True,
     ).stdout
-    per_call: dict[str, float] = {}
+    total = int(re.search(r"([\d,]+) \(100.0%\)\s+PROGRAM TOTALS", text).group(1).replace(",", ""))
+    inclusive = {}
     for line in text.splitlines():
         m = re.match(r"\s*([\d,]+)\s.*?:(\w+) \[", line)
         if m and m.group(2) in ENTRIES:
-            per_call[m.group(2)] = int(m.group(1).replace(",", "")) / steps
-    return per_call
+            inclusive[m.group(2)] = int(m.group(1).replace(",", ""))
+    return total, inclusive
+
+
+def _callgrind(tree: Path, recording: Path, steps: int, work: Path, warm: int = 10) -> tuple[float, dict[str, float]]:
+    """Instructions per step: of the whole ``CurrentEKF.step`` (Python and numpy included: a
+    replay of ``warm + steps`` steps less one of ``warm``, so first-call costs cancel) and in
+    each compiled function (one call per step each)."""
+    total0, inc0 = _instructions(tree, recording, warm, work / f"callgrind.{tree.name}.0.out")
+    total, inc = _instructions(tree, recording, warm + steps, work / f"callgrind.{tree.name}.out")
+    return (total - total0) / steps, {k: (v - inc0.get(k, 0)) / steps for k, v in inc.items()}
 
 
 def _stats(v) -> tuple[float, float]:
@@ -321,28 +329,32 @@ def _main(args, trees: dict[str, Path], work: Path) -> int:
     ]
 
     if not args.no_callgrind and shutil.which("valgrind"):
-        ir = {k: _callgrind(tree, recs["old"], args.callgrind_steps, work) for k, tree in trees.items()}
-        ir_rows = [{"checkout": k, "function": f, "instructions": v} for k in trees for f, v in sorted(ir[k].items())]
+        ir, per_step = {}, {}
+        for k, tree in trees.items():
+            per_step[k], ir[k] = _callgrind(tree, recs["old"], args.callgrind_steps, work)
+        ir_rows = [{"checkout": k, "function": "CurrentEKF.step (all)", "instructions": per_step[k]} for k in trees]
+        ir_rows += [{"checkout": k, "function": f, "instructions": v} for k in trees for f, v in sorted(ir[k].items())]
         for r in ir_rows:
-            print(f"instructions per call: {r['checkout']:3s} {r['function']:18s} {r['instructions']:12,.0f}")
-        total = {k: sum(v.values()) for k, v in ir.items()}
+            print(f"instructions per step: {r['checkout']:3s} {r['function']:22s} {r['instructions']:12,.0f}")
+        compiled = {k: sum(v.values()) for k, v in ir.items()}
         tables.append(
             {
-                "title": f"instructions per call (callgrind, {args.callgrind_steps} replayed steps)",
+                "title": f"instructions per step (callgrind, {args.callgrind_steps} replayed steps)",
                 "columns": [
                     column("checkout", "checkout"),
-                    column("function", "compiled function"),
-                    column("instructions", "instructions per call"),
+                    column("function", "step / compiled function"),
+                    column("instructions", "instructions per step"),
                 ],
                 "rows": ir_rows,
             }
         )
         figures += [
-            figure("compiled EKF instructions per step, old", total["old"]),
-            figure("compiled EKF instructions per step, new", total["new"]),
-            figure("compiled EKF instructions per step: new / old", total["new"] / total["old"]),
+            figure("instructions per step, old", per_step["old"]),
+            figure("instructions per step, new", per_step["new"]),
+            figure("instructions per step: new / old", per_step["new"] / per_step["old"]),
+            figure("instructions per prediction: new / old", ir["new"]["ekf_predict"] / ir["old"]["ekf_predict"]),
+            figure("instructions per step in compiled code: new / old", compiled["new"] / compiled["old"]),
         ]
-        print(f"compiled EKF instructions per step: old {total['old']:,.0f} new {total['new']:,.0f}")
 
     if not args.no_cold:
         builds = {}
