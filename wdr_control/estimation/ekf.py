@@ -225,7 +225,6 @@ class CurrentEKF:
         self._update_all = _Bound(update, (self._zb, self._Pb, self._nu, self._H, self._Rb), (self._zu, self._Pu))
         self._Qd = np.diag(self._q() ** 2 * self.Ts)
         self._Qd_full = self._Qd.copy()
-        self._Qdb[:] = self._Qd.ravel(order="F")
         s = self.s
         sd = (
             [max(s.heading_std, s.heading_std_floor)] * 2
@@ -271,7 +270,6 @@ class CurrentEKF:
         times their settings' intensity (1: as set)."""
         self._Qd = self._Qd_full.copy()
         self._Qd[IC.start :, IC.start :] *= scale**2  # the disturbance blocks: the current and all after it
-        self._Qdb[:] = self._Qd.ravel(order="F")
 
     def reset_model_errors(self) -> None:
         """Put the model-error states (the current's share on the glider ``m``, the rudder
@@ -363,6 +361,7 @@ class CurrentEKF:
         z_old, P_old = self.z, self.P  # replaced below, never changed in place
         self._zb[:], self._envb[:] = self.z, self.env
         np.copyto(_fortran(self._Pb), self.P)
+        np.copyto(_fortran(self._Qdb), self._Qd)
         self._deltab[0], self._cmdb[0] = self._delta_prev, cmd_prev
         self._predict()  # z, F P F' + Qd
         self.z, self.P = self._zp.copy(), _fortran(self._Pp).copy()
