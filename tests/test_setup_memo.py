@@ -77,7 +77,8 @@ def test_another_model_parameter_gets_other_functions(study):
     z = np.zeros(17)
     z[4] = 0.5
     assert f1 is not f2 and not np.array_equal(
-        np.array(f1(z, 0.2, 0.3, args[-1])[0]), np.array(f2(z, 0.2, 0.3, args[-1])[0])
+        np.array(f1(z, 0.2, 0.3, args[-1], np.eye(17), np.zeros((17, 17)))[0]),
+        np.array(f2(z, 0.2, 0.3, args[-1], np.eye(17), np.zeros((17, 17)))[0]),
     )
 
 
