@@ -109,7 +109,7 @@ def test_the_compile_environment_is_part_of_the_key(study, monkeypatch):
     ms = memo.transcription(P, 5, 1.0, 2, 2, 8, W, RudderLimits(P.rudder_max, P.rudder_rate_max))
     monkeypatch.setenv("WDR_CONTROL_NO_COMPILE", "1")
     memo.compiled_rollout(ms, "nmpc_turn_rollout", 3, True)
-    assert memo._compiled_interval(ms, memo.compile_key(True)) is ms.interval  # not compiled
+    assert memo._compiled_rk4_step(ms.pred, memo.compile_key(True)).class_name() == "SXFunction"  # not compiled
     assert memo.compiled_rollout(ms, "nmpc_turn_rollout", 3, False) is ms.interval_rollout("nmpc_turn_rollout", 3)
     monkeypatch.delenv("WDR_CONTROL_NO_COMPILE")
     assert memo.compile_key(True) != ("1",) and memo.compile_key(False) == (False,)
@@ -128,7 +128,8 @@ def test_compiled_rollouts_equal_the_virtual_machine_bit_for_bit(pair):
     turn, progress = ctl.rules.turn.rollouts, ctl.rules.progress.check
     assert turn._roll is memo._compiled_rollout(setup_ms, "nmpc_turn_rollout", turn.steps, key)
     assert progress._roll is memo._compiled_rollout(setup_ms, "nmpc_progress_rollout", progress.steps, key)
-    assert memo._compiled_interval(setup_ms, key).class_name() == "External"
+    # one compiled RK4 step, shared by every step count, chained in the interval
+    assert memo._compiled_rk4_step(setup_ms.pred, key).class_name() == "External"
     ctl._use_prediction(ctl._setup_substeps + 1)
     raised = ctl._predictions[ctl._setup_substeps + 1][0]
     assert turn._roll is raised.interval_rollout("nmpc_turn_rollout", turn.steps)

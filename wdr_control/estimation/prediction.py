@@ -131,15 +131,21 @@ class PredictionModel:
         ``env`` (ENV_NAMES, symbolic or numeric) defaults to ``env_nominal``, ``yaw_bias``
         (rad/s^2, float and glider) to zero; ``r_F_dot`` is scaled by ``float_yaw_gain``."""
         h = dt / substeps
-        f = self._rhs(c, self._b(yaw_bias), self._env(env), float_yaw_gain)
 
         def ramp(a):
             return d0 + (d1 - d0) * a
 
         x = xr
         for i in range(substeps):
-            x = rk4(f, x, h, ramp(i / substeps), ramp((i + 0.5) / substeps), ramp((i + 1) / substeps))
+            u = (ramp(i / substeps), ramp((i + 0.5) / substeps), ramp((i + 1) / substeps))
+            x = self.rk4_step(x, h, *u, c, env, yaw_bias, float_yaw_gain)
         return x
+
+    def rk4_step(self, xr, h, u0, u_mid, u1, c, env=None, yaw_bias=None, float_yaw_gain=1.0):
+        """One RK4 step of ``h`` s with the rudder ``u0``, ``u_mid``, ``u1`` (rad) at its start,
+        midpoint and end (``h`` a number or a symbol); the other inputs as in :meth:`step_ramp`."""
+        f = self._rhs(c, self._b(yaw_bias), self._env(env), float_yaw_gain)
+        return rk4(f, xr, h, u0, u_mid, u1)
 
     def step_actuator(
         self, xr, delta, cmd, c, dt: float, substeps: int, env=None, yaw_bias=None, gain=1.0, float_yaw_gain=1.0

@@ -107,9 +107,34 @@ def ekf_functions(params: ModelParams, period_s: float, substeps: int, compile: 
     return _ekf_functions_memo(params, float(period_s), int(substeps), bool(compile), compile_key(compile))
 
 
+@memo(8)
+def _compiled_rk4_step(pred: PredictionModel, key: tuple) -> ca.Function:
+    """One RK4 step of the prediction model, ``(x, h, u0, u_mid, u1, c, [b_F, b_G, j], env) ->
+    x_next`` (:meth:`PredictionModel.rk4_step`, ``r_F_dot`` scaled by ``1 + j``), compiled: the
+    step length and the rudder are inputs, so every period and RK4 step count shares one build."""
+    x, h, u0, um, u1 = ca.SX.sym("x", pred.nx), ca.SX.sym("h"), ca.SX.sym("u0"), ca.SX.sym("um"), ca.SX.sym("u1")
+    c, b, e = ca.SX.sym("c", 2), ca.SX.sym("b", 3), ca.SX.sym("env", len(pred.env_nominal))
+    x_next = pred.rk4_step(x, h, u0, um, u1, c, e, b[:2], 1.0 + b[2])
+    step = ca.Function("nmpc_rk4_step", [x, h, u0, um, u1, c, b, e], [x_next])
+    return compile_cache.compile_function(step, opt="-O1")
+
+
 @memo(32)
 def _compiled_interval(ms: MultipleShooting, key: tuple) -> ca.Function:
-    return compile_cache.compile_function(ms.interval, opt="-O1")
+    """``ms.interval`` as ``ms.substeps`` calls of :func:`_compiled_rk4_step` with the rudder
+    ramping as in :meth:`PredictionModel.step_ramp` (the same operations, in C)."""
+    step = _compiled_rk4_step(ms.pred, key)
+    x0, d0, d1 = ca.MX.sym("x", ms.nx), ca.MX.sym("d0"), ca.MX.sym("d1")
+    c, b, e = ca.MX.sym("c", 2), ca.MX.sym("b", 3), ca.MX.sym("env", len(ms.pred.env_nominal))
+    n, h = ms.substeps, ms.Ts / ms.substeps
+
+    def ramp(a):
+        return d0 + (d1 - d0) * a
+
+    x = x0
+    for i in range(n):
+        x = step(x, h, ramp(i / n), ramp((i + 0.5) / n), ramp((i + 1) / n), c, b, e)
+    return ca.Function("nmpc_interval_chain", [x0, d0, d1, c, b, e], [x])
 
 
 @memo(64)
