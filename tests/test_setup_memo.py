@@ -119,8 +119,8 @@ def test_the_compile_environment_is_part_of_the_key(study, monkeypatch):
 
 @pytest.mark.compile
 def test_compiled_rollouts_equal_the_virtual_machine_bit_for_bit(pair):
-    """The set-up count's turn (200 periods) and progress (20) roll-outs run compiled, the raised
-    counts' on the virtual machine; compiled equals the virtual machine on random inputs."""
+    """The turn (200 periods) and progress (20) roll-outs run compiled at the set-up count and at
+    a raised one; compiled equals the virtual machine on random inputs."""
     ctl = pair[1]
     ctl.reset()
     key = memo.compile_key(True)
@@ -132,12 +132,17 @@ def test_compiled_rollouts_equal_the_virtual_machine_bit_for_bit(pair):
     assert memo._compiled_rk4_step(setup_ms.pred, key).class_name() == "External"
     ctl._use_prediction(ctl._setup_substeps + 1)
     raised = ctl._predictions[ctl._setup_substeps + 1][0]
-    assert turn._roll is raised.interval_rollout("nmpc_turn_rollout", turn.steps)
+    assert turn._roll is memo._compiled_rollout(raised, "nmpc_turn_rollout", turn.steps, key)
     ctl.reset()
     rng = np.random.default_rng(7)
     env = ctl.pred.env_nominal
-    for name, steps in (("nmpc_turn_rollout", turn.steps), ("nmpc_progress_rollout", progress.steps)):
-        compiled, vm = memo.compiled_rollout(setup_ms, name, steps, True), setup_ms.interval_rollout(name, steps)
+    cases = [
+        (ms, n, k)
+        for ms in (setup_ms, raised)
+        for n, k in (("nmpc_turn_rollout", turn.steps), ("nmpc_progress_rollout", progress.steps))
+    ]
+    for ms, name, steps in cases:
+        compiled, vm = memo.compiled_rollout(ms, name, steps, True), ms.interval_rollout(name, steps)
         for _ in range(5):
             x0 = rng.normal(size=10) * 0.05
             x0[4] = 0.4

@@ -235,10 +235,9 @@ class NMPC(Controller):
         self.substeps = substeps
         ms, qp = self._predictions[substeps]
         self.planner.use(ms, qp)
-        # the rules' roll-outs on compiled C at the set-up count (the count of nearly every
-        # sample; bit-identical to the virtual machine, which the raised counts use: each
-        # compiled interval costs 3-12 s of a cold build)
-        compiled = self.use_compile and substeps == self._setup_substeps
+        # the rules' roll-outs on compiled C at every count (one compiled RK4 step serves all:
+        # memo.compiled_rollout)
+        compiled = self.use_compile
         self.rules.turn.use(ms, compiled)
         self.rules.progress.use(ms, compiled)
 
