@@ -41,6 +41,31 @@ def test_series_rotation_matches_trigonometry():
     assert np.max(np.abs(np.array(ca.evalf(moved)).ravel() - want)) < 1e-13
 
 
+def _rotate_by_divisions(c, s, delta):
+    """The series as first written (nested, dividing by the factorials' ratios): the reference
+    for the Horner form with multiplied coefficients."""
+    d2 = delta * delta
+    sin_d = delta * (1 - d2 / 6 * (1 - d2 / 20 * (1 - d2 / 42)))
+    cos_d = 1 - d2 / 2 * (1 - d2 / 12 * (1 - d2 / 30 * (1 - d2 / 56)))
+    return c * cos_d - s * sin_d, s * cos_d + c * sin_d
+
+
+def test_horner_rotation_differs_from_the_divided_series_by_rounding_only():
+    """Multiplying by the rounded coefficients instead of dividing changes a phasor by at most
+    2 units of 1.0's last place for |delta| <= 1 rad (the series' own error there: 2.8e-6),
+    and in the benchmark's range (|delta| <= 0.02) almost never."""
+    rng = np.random.default_rng(1)
+    chi = rng.uniform(0, 2 * math.pi, 200_000)
+    c, s = np.cos(chi), np.sin(chi)
+    for scale, most in ((1.0, 2.3e-16), (0.2, 1.2e-16), (0.02, 1e-17)):
+        delta = scale * rng.uniform(-1, 1, chi.size)
+        new = np.array(sea_phasors._rotate(c, s, delta))
+        old = np.array(_rotate_by_divisions(c, s, delta))
+        assert np.max(np.abs(new - old)) <= most
+        if scale <= 0.02:
+            assert np.mean(new != old) < 1e-4
+
+
 def _local_errors(tp, hs, seconds=10.0):
     """Along 10 s of the compiled irregular-sea plant (rudder held at 0.1 rad): at every
     plant step, the largest state difference between the compiled step (phasors) and an RK4

@@ -33,6 +33,7 @@ lateral resistance, positions north/east in m.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import casadi as ca
@@ -75,13 +76,29 @@ def double_time(cos_wt, sin_wt) -> tuple[Any, Any]:
     return 1 - 2 * sin_wt**2, 2 * sin_wt * cos_wt
 
 
+#: Taylor coefficients of ``sin(d) / d`` and ``cos(d)`` in powers of ``d**2`` (degree 7 and 8
+#: in ``d``), as doubles: :func:`_rotate` multiplies by them (no divisions)
+_SIN_COEF = tuple((-1) ** j / math.factorial(2 * j + 1) for j in range(4))
+_COS_COEF = tuple((-1) ** j / math.factorial(2 * j) for j in range(5))
+
+
+def _horner(coef, z) -> Any:
+    """``coef[0] + z * (coef[1] + z * (...))``."""
+    acc = coef[-1]
+    for c in reversed(coef[:-1]):
+        acc = c + z * acc
+    return acc
+
+
 def _rotate(c, s, delta) -> tuple[Any, Any]:
     """(cos, sin) of ``chi + delta`` from (cos, sin) of ``chi`` and a small ``delta`` (rad):
-    Taylor polynomials of degree 7 (sine) and 8 (cosine), truncation error below
-    ``delta**9 / 9!`` (2.8e-6 at 1 rad, 1.1e-11 at 0.25 rad)."""
+    Taylor polynomials of degree 7 (sine) and 8 (cosine) in Horner form in ``delta**2``
+    (7 and 9 operations, no division), truncation error below ``delta**9 / 9!`` (2.8e-6 at
+    1 rad, 1.1e-11 at 0.25 rad); the rounding of the coefficients and the evaluation adds a
+    few units in the last place."""
     d2 = delta * delta
-    sin_d = delta * (1 - d2 / 6 * (1 - d2 / 20 * (1 - d2 / 42)))
-    cos_d = 1 - d2 / 2 * (1 - d2 / 12 * (1 - d2 / 30 * (1 - d2 / 56)))
+    sin_d = delta * _horner(_SIN_COEF, d2)
+    cos_d = _horner(_COS_COEF, d2)
     return c * cos_d - s * sin_d, s * cos_d + c * sin_d
 
 
