@@ -8,12 +8,14 @@ from dataclasses import replace
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from wdr_control.model import build_model, sea_phasors
 from wdr_control.model.sea import plant_size
 from wdr_control.model.wdr import make_env, sea_input
+from wdr_control.numerics.compile_cache import compile_function
 from wdr_control.numerics.rk4 import rk4
-from wdr_control.plant import measure
+from wdr_control.plant import compiled_plant, measure
 from wdr_control.plant.compiled_plant import NX, exact_cse, plant_step
 from wdr_control.plant.sensors import draw_noise
 from wdr_control.settings import Sensors, Waves, default_study_path, load_study
@@ -138,3 +140,39 @@ def test_closed_loop_equals_the_per_sample_loop_with_noisy_sensors():
     assert len(want["t_s"]) == 301
     for name, col in want.items():
         assert np.array_equal(got[name], col, equal_nan=True), name
+
+
+def test_cpu_flags_of_x86_64_v3_are_read_from_cpuinfo(tmp_path):
+    v3 = "flags\t\t: fpu sse2 avx avx2 bmi1 bmi2 f16c fma abm movbe xsave\n"
+    (tmp_path / "yes").write_text(v3 + v3)
+    (tmp_path / "one-lacks").write_text(v3 + v3.replace(" fma", ""))
+    (tmp_path / "arm").write_text("Features\t: fp asimd\n")
+    assert compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "yes"))
+    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "one-lacks"))
+    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "arm"))
+    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "missing"))
+
+
+@pytest.mark.parametrize("components", [0, 25])
+def test_instruction_set_flags_change_no_number(components):
+    """The block built with the x86-64-v3 flags (vector registers, no FMA contraction) gives
+    bit for bit what the block built with the base flags gives, in regular waves and in a
+    JONSWAP sea, along 40 blocks (skipped where the CPU or compiler lacks x86-64-v3)."""
+    if compiled_plant.compile_flags() == compiled_plant.BASE_FLAGS:
+        pytest.skip("no x86-64-v3 here")
+    study = load_study(default_study_path())
+    if components:
+        waves = Waves(0.2, 8.0, 0.0, spectrum="jonswap", significant_height_m=0.2, peak_period_s=2.26, gamma=3.3,
+                      components=components, seed=1)  # fmt: skip
+        study = replace(study, waves=waves)
+    plant, env = study_plant(study), study_envs(study)[0]
+    fn = plant._c.block_function(10)
+    flags = (compiled_plant.BASE_FLAGS, f"{compiled_plant.BASE_FLAGS} {compiled_plant.X86_64_V3_FLAGS}")
+    extra = [plant.sea, plant.sea_rot, plant.theta] if plant.n_sea else [plant.theta]
+    steppers = [compiled_plant.Stepper(compile_function(fn, opt=f), env, extra) for f in flags]
+    for st in steppers:
+        st.xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
+    for k in range(40):
+        for st in steppers:
+            st.advance(0.3 * math.sin(k / 3))
+        assert np.array_equal(steppers[0].traj, steppers[1].traj) and np.array_equal(steppers[0].y, steppers[1].y)
