@@ -10,14 +10,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from wdr_control.model import build_model, sea_phasors
+from wdr_control.controllers.sensor_gate import SensorGate
+from wdr_control.model import OUT_IX, build_model, sea_phasors
 from wdr_control.model.sea import plant_size
 from wdr_control.model.wdr import make_env, sea_input
 from wdr_control.numerics.compile_cache import compile_function
 from wdr_control.numerics.rk4 import rk4
 from wdr_control.plant import compiled_plant, measure
 from wdr_control.plant.compiled_plant import NX, exact_cse, plant_step
-from wdr_control.plant.sensors import draw_noise
+from wdr_control.plant.sensors import Measurement, draw_noise, noise_scales
 from wdr_control.settings import Sensors, Waves, default_study_path, load_study
 from wdr_control.simulation import _record, initial_state, make_controller, simulate, study_envs, study_plant
 
@@ -176,3 +177,38 @@ def test_instruction_set_flags_change_no_number(components):
         for st in steppers:
             st.advance(0.3 * math.sin(k / 3))
         assert np.array_equal(steppers[0].traj, steppers[1].traj) and np.array_equal(steppers[0].y, steppers[1].y)
+
+
+def test_measure_equals_the_scalar_formula_channel_by_channel():
+    """The six channels as one array expression are the numbers (and numpy types) of
+    ``y[row] + std * draw`` written per channel, and the offsets of a whole run's draws are
+    the draws scaled one by one."""
+    sensors = Sensors(0.01, 0.002, 0.02, seed=3)
+    rng = np.random.default_rng(5)
+    y, xa, env = rng.normal(size=40), rng.normal(size=14), np.zeros(3)
+    draws = draw_noise(sensors, np.random.default_rng(3), 20)
+    offsets = noise_scales(sensors) * draws
+    stds = [sensors.heading_std_rad] * 2 + [sensors.yaw_rate_std_rads] * 2 + [sensors.gps_velocity_std_mps] * 2
+    rows = [OUT_IX[k] for k in ("psi_F", "psi_G", "r_F", "r_G", "float_vn", "float_ve")]
+    names = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
+    for k in range(20):
+        a = measure(1.0, xa, y, env, sensors, offsets=offsets[k])
+        b = measure(1.0, xa, y, env, sensors, noise=draws[k])
+        for j, name in enumerate(names):
+            want = y[rows[j]] + stds[j] * draws[k][j]
+            assert getattr(a, name) == want and getattr(b, name) == want
+            assert type(getattr(a, name)) is type(want)
+    perfect = measure(1.0, xa, -0.0 * y, env, None)
+    assert all(math.copysign(1, getattr(perfect, n)) == 1 for n in names)  # y + 0.0, as before
+
+
+def test_sensor_gate_fast_path_agrees_with_reason():
+    gate = SensorGate(("psi_float", "r_float"))
+    for value in (0.1, -3.0, np.float64(2.5), 10.0, 10.000001, -11.0, math.inf, -math.inf, math.nan, np.float64("nan"),
+                  True, np.True_, 1, np.float32(0.5), 1e300):  # fmt: skip
+        gate.reset()
+        meas = Measurement(0.0, 0.0, 0.0, value, 0.0, 0.0, 0.0, 0.0, np.zeros(12), np.zeros(3))
+        got = gate.check(meas)
+        want = gate.reason("r_float", value)
+        assert (got.invalid == ("r_float",)) == (want is not None), value
+        assert gate.faults == ({want: 1} if want else {}), value

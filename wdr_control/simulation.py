@@ -29,7 +29,7 @@ from .model import IX, OUT_IX, ModelParams, make_env
 from .model.sea import plant_size
 from .model.wdr import is_irregular, make_sea, sea_input
 from .plant import Plant, measure
-from .plant.sensors import draw_noise
+from .plant.sensors import draw_noise, noise_scales
 from .settings.study import ControllerSpec, Criteria, Study
 
 #: CSV columns (at least these, in this order), recorded every ``record_dt_s``
@@ -266,7 +266,8 @@ def simulate(
     n_blocks = int(math.ceil(study.duration_s / (n * dt) - 1e-9))
     rng = np.random.default_rng(study.sensors.seed if study.sensors else 0)
     sens = study.sensors
-    noise = draw_noise(sens, rng, n_blocks)  # the same numbers as six draws per sample
+    # the same numbers as six draws per sample, scaled by the standard deviations
+    noise = noise_scales(sens) * draw_noise(sens, rng, n_blocks)
 
     traj = np.empty((14, n_blocks * n + 1))
     plant_loop = plant.stepper(n, env_true)
@@ -285,7 +286,7 @@ def simulate(
     next_report = 0.05
     for k in range(n_blocks):
         t = k * n * dt
-        meas = measure(t, xa, y, env_true, sens, noise=noise[k])
+        meas = measure(t, xa, y, env_true, sens, offsets=noise[k])
         cmd = _finite_command(_guarded(study, ctl, t, ctl.step, meas, study.setpoint), bound)
         if cmd is None:  # a fault: the actuator holds the last valid command
             faults += 1
@@ -301,7 +302,7 @@ def simulate(
         plant_loop.advance(cmd)
         traj[:, 1 + k * n : 1 + (k + 1) * n] = plant_loop.traj
         y = plant_loop.y  # read by the next sample's measure, before the next advance
-        if not np.isfinite(xa).all():
+        if not all(map(math.isfinite, xa.tolist())):
             raise SimulationError(
                 f"{study.path}: the simulation left the model's range of validity (the state became "
                 f"non-finite) at t = {t:.1f} s with controller {ctl.name!r}; check the sea state ([waves]) "

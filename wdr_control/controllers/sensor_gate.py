@@ -36,6 +36,9 @@ from ..plant.sensors import Measurement
 #: every sensor channel a controller may use, in Measurement order
 CHANNELS = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve", "rudder")
 
+#: the number types whose in-range values :meth:`SensorGate.check` accepts at once
+_FLOATS = (float, np.float64)
+
 #: what each channel is, in words (for messages)
 SENSOR_NAMES = {
     "psi_float": "float compass",
@@ -170,9 +173,12 @@ class SensorGate:
         """Check one sample; count its faults; the measurement to use and the invalid channels."""
         self.samples += 1
         bad: dict[str, float] = {}
+        limits = self._limits
         for c in self.channels:
             value = getattr(meas, c)
-            why = self.reason(c, value)
+            # a float within its range is valid (what :meth:`reason` finds, without its checks of
+            # the type; NaN fails the comparison and goes there)
+            why = None if value.__class__ in _FLOATS and -limits[c] <= value <= limits[c] else self.reason(c, value)
             if why is None:
                 self.last[c] = value
                 continue

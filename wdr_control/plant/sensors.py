@@ -33,6 +33,7 @@ class Measurement:
 #: the noisy channels in the order of the noise draws, with their output rows (``OUTPUT_NAMES``)
 _CHANNELS = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
 _ROWS = tuple(OUT_IX[k] for k in ("psi_F", "psi_G", "r_F", "r_G", "float_vn", "float_ve"))
+_ROW_INDEX = np.array(_ROWS)
 _NO_NOISE = np.zeros(len(_CHANNELS))
 
 
@@ -46,8 +47,17 @@ def draw_noise(sensors: Any, rng, samples: int) -> np.ndarray:
     return rng.standard_normal((samples, len(_CHANNELS)))
 
 
+def noise_scales(sensors: Any) -> np.ndarray:
+    """The standard deviations of the six noisy channels in :func:`measure`'s order (rad,
+    rad/s, m/s; zeros for perfect sensors ``None``)."""
+    hs = sensors.heading_std_rad if sensors else 0.0
+    rs = sensors.yaw_rate_std_rads if sensors else 0.0
+    vs = sensors.gps_velocity_std_mps if sensors else 0.0
+    return np.array([hs, hs, rs, rs, vs, vs])
+
+
 def measure(
-    t: float, xa: np.ndarray, y: np.ndarray, env: np.ndarray, sensors: Any, rng=None, *, noise=None
+    t: float, xa: np.ndarray, y: np.ndarray, env: np.ndarray, sensors: Any, rng=None, *, noise=None, offsets=None
 ) -> Measurement:
     """Sample the sensors.
 
@@ -64,28 +74,33 @@ def measure(
     sensors : Sensors or None
         Noise standard deviations (rad, rad/s, m/s); None for perfect sensors.
     rng : numpy.random.Generator
-        Noise source (seeded by the study): six draws when ``noise`` is not given.
+        Noise source (seeded by the study): six draws when neither ``noise`` nor ``offsets``
+        is given.
     noise : array (6,), optional
         This sample's standard normal draws (a row of :func:`draw_noise`).
+    offsets : array (6,), optional
+        This sample's noise in the channels' units, ``noise_scales(sensors) * noise`` (a row
+        of that product over a whole run's draws, which is the same numbers).
 
     Returns
     -------
     Measurement
+        Channel ``j`` is ``y[row j] + std_j * noise_j`` (numpy doubles, element by element
+        as one array expression).
     """
-    hs = sensors.heading_std_rad if sensors else 0.0
-    rs = sensors.yaw_rate_std_rads if sensors else 0.0
-    vs = sensors.gps_velocity_std_mps if sensors else 0.0
-    if noise is None:
-        noise = rng.standard_normal(6) if sensors else _NO_NOISE
-    i = _ROWS
+    if offsets is None:
+        if noise is None:
+            noise = rng.standard_normal(6) if sensors else _NO_NOISE
+        offsets = noise_scales(sensors) * noise
+    psi_f, psi_g, r_f, r_g, vn, ve = y[_ROW_INDEX] + offsets
     return Measurement(
         t_s=t,
-        psi_float=y[i[0]] + hs * noise[0],
-        psi_glider=y[i[1]] + hs * noise[1],
-        r_float=y[i[2]] + rs * noise[2],
-        r_glider=y[i[3]] + rs * noise[3],
-        float_vn=y[i[4]] + vs * noise[4],
-        float_ve=y[i[5]] + vs * noise[5],
+        psi_float=psi_f,
+        psi_glider=psi_g,
+        r_float=r_f,
+        r_glider=r_g,
+        float_vn=vn,
+        float_ve=ve,
         rudder=float(xa[12]),
         x_true=xa[:12].copy(),
         env=env,
