@@ -8,14 +8,17 @@ from dataclasses import replace
 
 import casadi as ca
 import numpy as np
+import pytest
 
-from wdr_control.model import build_model, sea_phasors
+from wdr_control.controllers.sensor_gate import SensorGate
+from wdr_control.model import OUT_IX, build_model, sea_phasors
 from wdr_control.model.sea import plant_size
 from wdr_control.model.wdr import make_env, sea_input
+from wdr_control.numerics.compile_cache import compile_function
 from wdr_control.numerics.rk4 import rk4
-from wdr_control.plant import measure
+from wdr_control.plant import compiled_plant, measure
 from wdr_control.plant.compiled_plant import NX, exact_cse, plant_step
-from wdr_control.plant.sensors import draw_noise
+from wdr_control.plant.sensors import Measurement, draw_noise, noise_scales
 from wdr_control.settings import Sensors, Waves, default_study_path, load_study
 from wdr_control.simulation import _record, initial_state, make_controller, simulate, study_envs, study_plant
 
@@ -138,3 +141,96 @@ def test_closed_loop_equals_the_per_sample_loop_with_noisy_sensors():
     assert len(want["t_s"]) == 301
     for name, col in want.items():
         assert np.array_equal(got[name], col, equal_nan=True), name
+
+
+def test_cpu_flags_of_x86_64_v3_are_read_from_cpuinfo(tmp_path):
+    v3 = "flags\t\t: fpu sse2 avx avx2 bmi1 bmi2 f16c fma abm movbe xsave\n"
+    (tmp_path / "yes").write_text(v3 + v3)
+    (tmp_path / "one-lacks").write_text(v3 + v3.replace(" fma", ""))
+    (tmp_path / "arm").write_text("Features\t: fp asimd\n")
+    assert compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "yes"))
+    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "one-lacks"))
+    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "arm"))
+    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "missing"))
+
+
+@pytest.mark.parametrize("components", [0, 25])
+def test_instruction_set_flags_change_no_number(components):
+    """The block built with the x86-64-v3 flags (vector registers, no FMA contraction) gives
+    bit for bit what the block built with the base flags gives, in regular waves and in a
+    JONSWAP sea, along 40 blocks (skipped where the CPU or compiler lacks x86-64-v3)."""
+    if compiled_plant.compile_flags() == compiled_plant.BASE_FLAGS:
+        pytest.skip("no x86-64-v3 here")
+    study = load_study(default_study_path())
+    if components:
+        waves = Waves(0.2, 8.0, 0.0, spectrum="jonswap", significant_height_m=0.2, peak_period_s=2.26, gamma=3.3,
+                      components=components, seed=1)  # fmt: skip
+        study = replace(study, waves=waves)
+    plant, env = study_plant(study), study_envs(study)[0]
+    fn = plant._c.block_function(10)
+    flags = (compiled_plant.BASE_FLAGS, f"{compiled_plant.BASE_FLAGS} {compiled_plant.X86_64_V3_FLAGS}")
+    extra = [plant.sea, plant.sea_rot, plant.theta] if plant.n_sea else [plant.theta]
+    steppers = [compiled_plant.Stepper(compile_function(fn, opt=f), env, extra) for f in flags]
+    for st in steppers:
+        st.xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
+    for k in range(40):
+        for st in steppers:
+            st.advance(0.3 * math.sin(k / 3))
+        assert np.array_equal(steppers[0].traj, steppers[1].traj) and np.array_equal(steppers[0].y, steppers[1].y)
+
+
+def test_measure_equals_the_scalar_formula_channel_by_channel():
+    """The six channels as one array expression are the numbers (and numpy types) of
+    ``y[row] + std * draw`` written per channel, and the offsets of a whole run's draws are
+    the draws scaled one by one."""
+    sensors = Sensors(0.01, 0.002, 0.02, seed=3)
+    rng = np.random.default_rng(5)
+    y, xa, env = rng.normal(size=40), rng.normal(size=14), np.zeros(3)
+    draws = draw_noise(sensors, np.random.default_rng(3), 20)
+    offsets = noise_scales(sensors) * draws
+    stds = [sensors.heading_std_rad] * 2 + [sensors.yaw_rate_std_rads] * 2 + [sensors.gps_velocity_std_mps] * 2
+    rows = [OUT_IX[k] for k in ("psi_F", "psi_G", "r_F", "r_G", "float_vn", "float_ve")]
+    names = ("psi_float", "psi_glider", "r_float", "r_glider", "float_vn", "float_ve")
+    for k in range(20):
+        a = measure(1.0, xa, y, env, sensors, offsets=offsets[k])
+        b = measure(1.0, xa, y, env, sensors, noise=draws[k])
+        for j, name in enumerate(names):
+            want = y[rows[j]] + stds[j] * draws[k][j]
+            assert getattr(a, name) == want and getattr(b, name) == want
+            assert type(getattr(a, name)) is type(want)
+    perfect = measure(1.0, xa, -0.0 * y, env, None)
+    assert all(math.copysign(1, getattr(perfect, n)) == 1 for n in names)  # y + 0.0, as before
+
+
+def test_sensor_gate_fast_path_agrees_with_reason():
+    gate = SensorGate(("psi_float", "r_float"))
+    for value in (0.1, -3.0, np.float64(2.5), 10.0, 10.000001, -11.0, math.inf, -math.inf, math.nan, np.float64("nan"),
+                  True, np.True_, 1, np.float32(0.5), 1e300):  # fmt: skip
+        gate.reset()
+        meas = Measurement(0.0, 0.0, 0.0, value, 0.0, 0.0, 0.0, 0.0, np.zeros(12), np.zeros(3))
+        got = gate.check(meas)
+        want = gate.reason("r_float", value)
+        assert (got.invalid == ("r_float",)) == (want is not None), value
+        assert gate.faults == ({want: 1} if want else {}), value
+
+
+@pytest.mark.parametrize("components", [0, 25])
+def test_outputs_recorded_in_the_block_equal_the_outputs_along_the_trajectory(components):
+    """The block that also returns the outputs after every 2nd step (evaluated with the step,
+    sharing its trigonometry) steps as the plain block does, and its outputs are bit for bit
+    the output function's at those states."""
+    study = load_study(default_study_path())
+    if components:
+        waves = Waves(0.2, 8.0, 0.0, spectrum="jonswap", significant_height_m=0.2, peak_period_s=2.26, gamma=3.3,
+                      components=components, seed=1)  # fmt: skip
+        study = replace(study, waves=waves)
+    plant, env = study_plant(study), study_envs(study)[0]
+    plain, rec = plant.stepper(10, env), plant.stepper(10, env, 2)
+    assert rec.outputs.shape[1] == 5
+    for st in (plain, rec):
+        st.xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
+    for k in range(20):
+        for st in (plain, rec):
+            st.advance(0.3 * math.sin(k / 3))
+        assert np.array_equal(plain.traj, rec.traj) and np.array_equal(plain.y, rec.y)
+        assert np.array_equal(rec.outputs, plant.outputs_over(rec.traj[:, 1::2], env))
