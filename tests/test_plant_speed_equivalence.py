@@ -212,25 +212,3 @@ def test_sensor_gate_fast_path_agrees_with_reason():
         want = gate.reason("r_float", value)
         assert (got.invalid == ("r_float",)) == (want is not None), value
         assert gate.faults == ({want: 1} if want else {}), value
-
-
-@pytest.mark.parametrize("components", [0, 25])
-def test_outputs_recorded_in_the_block_equal_the_outputs_along_the_trajectory(components):
-    """The block that also returns the outputs after every 2nd step (evaluated with the step,
-    sharing its trigonometry) steps as the plain block does, and its outputs are bit for bit
-    the output function's at those states."""
-    study = load_study(default_study_path())
-    if components:
-        waves = Waves(0.2, 8.0, 0.0, spectrum="jonswap", significant_height_m=0.2, peak_period_s=2.26, gamma=3.3,
-                      components=components, seed=1)  # fmt: skip
-        study = replace(study, waves=waves)
-    plant, env = study_plant(study), study_envs(study)[0]
-    plain, rec = plant.stepper(10, env), plant.stepper(10, env, 2)
-    assert rec.outputs.shape[1] == 5
-    for st in (plain, rec):
-        st.xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
-    for k in range(20):
-        for st in (plain, rec):
-            st.advance(0.3 * math.sin(k / 3))
-        assert np.array_equal(plain.traj, rec.traj) and np.array_equal(plain.y, rec.y)
-        assert np.array_equal(rec.outputs, plant.outputs_over(rec.traj[:, 1::2], env))

@@ -270,20 +270,11 @@ def simulate(
     noise = noise_scales(sens) * draw_noise(sens, rng, n_blocks)
 
     traj = np.empty((14, n_blocks * n + 1))
-    # the recorded outputs come out of the plant's block when the recording divides the control
-    # period (the outputs then share the sea's trigonometry with the steps); else _record
-    # evaluates them along the trajectory
-    every = recording_steps(study)
-    every = every if n % every == 0 else n
-    plant_loop = plant.stepper(n, env_true, every)
+    plant_loop = plant.stepper(n, env_true)
     xa = plant_loop.xa  # advanced in place by plant_loop.advance
     xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
     traj[:, 0] = xa
     y = np.asarray(plant.outputs(xa[:12], xa[12], xa[13], env_true)).ravel()
-    m = n // every
-    outputs = np.empty((len(y), n_blocks * m + 1)) if every == recording_steps(study) else None
-    if outputs is not None:
-        outputs[:, 0] = y
     cmds = np.empty(n_blocks)
     logs: dict[str, np.ndarray] = {}
     _guarded(study, ctl, 0.0, ctl.reset)
@@ -310,8 +301,6 @@ def simulate(
         interrupts.check()  # a Ctrl-C that compiled code turned into a failed evaluation
         plant_loop.advance(cmd)
         traj[:, 1 + k * n : 1 + (k + 1) * n] = plant_loop.traj
-        if outputs is not None:
-            outputs[:, 1 + k * m : 1 + (k + 1) * m] = plant_loop.outputs
         y = plant_loop.y  # read by the next sample's measure, before the next advance
         if not all(map(math.isfinite, xa.tolist())):
             raise SimulationError(
@@ -325,7 +314,7 @@ def simulate(
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if progress is not None and next_report <= 1.0 + 1e-9:
         progress(1.0)
-    cols = _record(study, plant, traj, env_true, cmds, n, logs, outputs)
+    cols = _record(study, plant, traj, env_true, cmds, n, logs)
     sched = study.setpoint.change_times() if study.setpoint else []
     sensor = dict(gate.faults) if gate is not None else {}
     channels = dict(gate.channel_faults) if gate is not None else {}
@@ -431,17 +420,10 @@ def _sensor_messages(name: str, faults: dict[str, int], channels: dict[str, int]
     return out
 
 
-def recording_steps(study: Study) -> int:
-    """Plant steps between two recorded samples (``record_dt_s / dt_s``, at least 1)."""
-    return max(1, round(study.record_dt_s / study.dt_s))
-
-
-def _record(study, plant, traj, env, cmds, n, logs, outputs=None) -> dict[str, np.ndarray]:
-    """Sample the run every record_dt_s into the named columns; ``outputs``: the model outputs
-    at every recorded plant step (OUTPUT_NAMES x len(range(0, steps + 1, recording_steps)))
-    if the loop has them, else they are evaluated here."""
+def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
+    """Sample the run every record_dt_s into the named columns."""
     dt = study.dt_s
-    step = recording_steps(study)
+    step = max(1, round(study.record_dt_s / dt))
     idx = np.arange(0, traj.shape[1], step)
     # the time stamps are i * dt of plant step i (the plant's own clock, a running sum of dt,
     # drifts by round-off: 149.99999999999986 would carry the next set point)
@@ -449,7 +431,7 @@ def _record(study, plant, traj, env, cmds, n, logs, outputs=None) -> dict[str, n
     keep = t_all <= study.duration_s + 1e-9
     idx, t = idx[keep], t_all[keep]
     tr = traj[:, idx]
-    Y = plant.outputs_over(tr, env) if outputs is None else outputs[:, keep]
+    Y = plant.outputs_over(tr, env)
 
     def g(name):
         return Y[OUT_IX[name]]

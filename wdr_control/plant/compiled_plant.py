@@ -3,10 +3,8 @@
 Per controller sample there is one call into compiled code that advances the plant by
 ``period_s / dt_s`` steps (the C-compiled RK4 step with the rudder actuator, called that many
 times in sequence), so there is no Python work per plant step; the closed loop makes that call
-through a :class:`Stepper` (preallocated buffers, the state advanced in place), which also
-returns the model outputs at the recorded steps (each evaluated together with the step that
-starts there, so the two share the sea's trigonometry).  Augmented state
-``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
+through a :class:`Stepper` (preallocated buffers, the state advanced in place).  Augmented
+state ``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
 
 The environment (waves, current, thrust) and the vehicle's scalar coefficients
 (:data:`~wdr_control.model.params.RUNTIME_FIELDS`, a vector ``theta``) are runtime inputs of
@@ -20,7 +18,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-from contextlib import contextmanager
 
 import casadi as ca
 import numpy as np
@@ -107,28 +104,20 @@ def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
     )
 
 
-@contextmanager
-def exactly():
-    """Inside: CasADi's on-the-fly simplifications switched off (its process-wide option; not
-    for use while another thread builds expressions: the toolkit builds in one thread per
-    process), so an expression is rebuilt with exactly the operations it had."""
-    before = ca.GlobalOptions.getSimplificationOnTheFly()
-    ca.GlobalOptions.setSimplificationOnTheFly(False)
-    try:
-        yield
-    finally:
-        ca.GlobalOptions.setSimplificationOnTheFly(before)
-
-
 def exact_cse(expr: ca.SX) -> ca.SX:
     """``expr`` with identical operations on identical operands evaluated once (CasADi's
     common-subexpression elimination), with CasADi's on-the-fly simplifications switched off
-    while it rebuilds the graph (:func:`exactly`): merged nodes can form patterns such as
-    ``(a - b) + b`` that the simplifier would fold to ``a``, which is not the same
-    floating-point arithmetic.  The result evaluates bit for bit as ``expr`` does
-    (``tests/test_plant_speed_equivalence.py``)."""
-    with exactly():
+    while it rebuilds the graph: merged nodes can form patterns such as ``(a - b) + b`` that
+    the simplifier would fold to ``a``, which is not the same floating-point arithmetic.  The
+    result evaluates bit for bit as ``expr`` does (``tests/test_plant_speed_equivalence.py``).
+    The switch is CasADi's process-wide option: not for use while another thread builds
+    expressions (the toolkit builds in one thread per process)."""
+    before = ca.GlobalOptions.getSimplificationOnTheFly()
+    ca.GlobalOptions.setSimplificationOnTheFly(False)
+    try:
         return ca.cse(expr)
+    finally:
+        ca.GlobalOptions.setSimplificationOnTheFly(before)
 
 
 class _CompiledPlant:
@@ -155,8 +144,9 @@ class _CompiledPlant:
         # exact_cse merges identical operations on identical operands (the same arithmetic, evaluated
         # once): the RK4 stages' repeated sines and cosines of the headings and attitude angles
         # (regular waves: 206 -> 58 per step) and repeated products
-        step = ca.vertcat(x_new, d_new, t + dt)
-        self._step = ca.Function("wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [exact_cse(step)])
+        self._step = ca.Function(
+            "wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [exact_cse(ca.vertcat(x_new, d_new, t + dt))]
+        )
         sfx = f"_sea{n_sea}" if n_sea else ""
         self._out_sx = ca.Function(
             f"wdr_y_theta{sfx}",
@@ -165,15 +155,8 @@ class _CompiledPlant:
             [*model.input_names, "theta"],
             ["y"],
         )
-        # the step with the outputs at its start (a recorded sample) as one graph: the elimination
-        # evaluates what the two share once, e.g. the sea's phases at the step's start (irregular
-        # sea: 4 n_sea sines and cosines)
-        with exactly():  # the outputs' graph is already eliminated: call it without refolding
-            y0 = self._out_sx(x, d, t, env, *sea[:1], theta)
-        both = exact_cse(ca.vertcat(step, y0))
-        self._step_out = ca.Function("wdr_plant_step_y_theta", [xa, cmd, env, *sea, theta], [both[:NXA], both[NXA:]])
         self.outputs = compile_function(self._out_sx, opt=compile_flags())
-        self._blocks: dict[tuple[int, int], ca.Function] = {}
+        self._blocks: dict[int, ca.Function] = {}
 
     @staticmethod
     def _rk4_irregular(model, theta, x, delta, t, dt):
@@ -200,21 +183,15 @@ class _CompiledPlant:
 
         return rk4(rhs, x, dt, None, (t + dt / 2, ref_half), (t + dt, ref_full)), rot
 
-    def block(self, n: int, every: int | None = None) -> ca.Function:
-        """:meth:`block_function` compiled (cached per ``n`` and ``every``)."""
-        key = (n, every or n)
-        if key not in self._blocks:
-            self._blocks[key] = compile_function(self.block_function(n, every), opt=compile_flags())
-        return self._blocks[key]
+    def block(self, n: int) -> ca.Function:
+        """:meth:`block_function` compiled (cached per ``n``)."""
+        if n not in self._blocks:
+            self._blocks[n] = compile_function(self.block_function(n), opt=compile_flags())
+        return self._blocks[n]
 
-    def block_function(self, n: int, every: int | None = None) -> ca.Function:
-        """``(xa, cmd, env, [sea, sea_rot,] theta) -> (trajectory NXA x n, outputs Y)``: n plant
-        steps (CasADi, not compiled).  ``Y`` (OUTPUT_NAMES x n / every) holds the outputs after
-        every ``every``-th step (``every`` divides ``n``; default ``n``: only at the end, the
-        last column in any case)."""
-        every = every or n
-        if n % every:
-            raise ValueError(f"outputs every {every} steps do not divide a block of {n}")
+    def block_function(self, n: int) -> ca.Function:
+        """``(xa, cmd, env, [sea, sea_rot,] theta) -> (trajectory NXA x n, outputs at the end)``:
+        n plant steps (CasADi, not compiled)."""
         xa = ca.MX.sym("xa", NXA)
         cmd = ca.MX.sym("cmd")
         env = ca.MX.sym("env", len(ENV_NAMES))
@@ -223,17 +200,13 @@ class _CompiledPlant:
         th = ca.MX.sym("theta", len(RUNTIME_FIELDS))
         # n calls of the step in sequence (not mapaccum, which copies the constant inputs
         # sea, rot, theta, env n times per call)
-        cols, ys, x = [], [], xa
-        for j in range(n):
-            if j and j % every == 0:  # the outputs at this step's start, evaluated with the step
-                x, y = self._step_out(x, cmd, env, *sea, *rot, th)
-                ys.append(y)
-            else:
-                x = self._step(x, cmd, env, *sea, *rot, th)
+        cols, x = [], xa
+        for _ in range(n):
+            x = self._step(x, cmd, env, *sea, *rot, th)
             cols.append(x)
-        ys.append(self._out_sx(x[:NX], x[NX], x[NX + 1], env, *sea, th))
-        sfx = (f"_sea{self.n_sea}" if self.n_sea else "") + (f"_y{every}" if every != n else "")
-        return ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, *rot, th], [ca.horzcat(*cols), ca.horzcat(*ys)])
+        y = self._out_sx(x[:NX], x[NX], x[NX + 1], env, *sea, th)
+        sfx = f"_sea{self.n_sea}" if self.n_sea else ""
+        return ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, *rot, th], [ca.horzcat(*cols), y])
 
 
 @memo(maxsize=8)
@@ -277,11 +250,10 @@ class Plant:
         """Model outputs (OUTPUT_NAMES) at one state."""
         return self._c.outputs(x, delta, t, env, *self._extra())
 
-    def stepper(self, n: int, env: np.ndarray, every: int | None = None) -> Stepper:
-        """A new :class:`Stepper`: n plant steps per call in the environment ``env`` (a copy),
-        the outputs after every ``every``-th of them (a divisor of n; default n)."""
+    def stepper(self, n: int, env: np.ndarray) -> Stepper:
+        """A new :class:`Stepper`: n plant steps per call in the environment ``env`` (a copy)."""
         extra = [self.sea, self.sea_rot, self.theta] if self.n_sea else [self.theta]
-        return Stepper(self._c.block(n, every), env, extra)
+        return Stepper(self._c.block(n), env, extra)
 
     def block(self, n: int) -> _Bound:
         """``(xa, cmd, env) -> (trajectory NXA x n, outputs at the end)``: n plant steps."""
@@ -308,9 +280,8 @@ class Stepper:
     the augmented state :attr:`xa` (NXA) kept in place, nothing converted or allocated per call.
 
     After ``advance(cmd)``: :attr:`traj` (NXA x n, column-major) holds the states after each
-    of the n steps, :attr:`xa` the last of them, :attr:`outputs` (OUTPUT_NAMES x n / every) the
-    model outputs after every ``every``-th step and :attr:`y` (its last column) those at the
-    end; all are overwritten by the next call.  The runtime inputs (environment, sea,
+    of the n steps, :attr:`xa` the last of them and :attr:`y` (OUTPUT_NAMES) the model outputs
+    there; all three are overwritten by the next call.  The runtime inputs (environment, sea,
     ``theta``) are read from the arrays given here at every call.
     """
 
@@ -325,10 +296,9 @@ class Stepper:
                 raise ValueError(f"input {i} of {fn.name()}: {a.size} contiguous doubles expected")
             self._buf.set_arg(i, memoryview(a))
         self.traj = np.zeros((NXA, n), order="F")
-        self.outputs = np.zeros((fn.size1_out(1), fn.size2_out(1)), order="F")
-        self.y = self.outputs[:, -1]
+        self.y = np.zeros(fn.nnz_out(1))
         self._buf.set_res(0, memoryview(self.traj.reshape(-1, order="F")))
-        self._buf.set_res(1, memoryview(self.outputs.reshape(-1, order="F")))
+        self._buf.set_res(1, memoryview(self.y))
 
     def advance(self, cmd: float) -> None:
         """n plant steps from :attr:`xa` with the rudder command ``cmd`` (rad) held."""
