@@ -173,3 +173,29 @@ def test_every_step_count_shares_the_compiled_pieces(pred):
     # the generated code holds the model Jacobian once: one stage, a loop over the horizon
     assert stage_sensitivity(pred).n_instructions() < 15_000
     assert horizon_substep(_ms(pred, 40, 2)).n_instructions() < 200
+
+
+@pytest.mark.compile
+def test_the_machine_flags_change_no_number(pred):
+    """The QP data on pieces built with this machine's fast flags (x86-64-v3 vector registers,
+    no FMA contraction) equal, bit for bit, the data on pieces built at the plain optimisation
+    levels (skipped where the CPU or compiler lacks x86-64-v3)."""
+    from wdr_control.controllers.nmpc import condensed
+    from wdr_control.numerics import compiler_flags
+    from wdr_control.numerics.compile_cache import compile_functions
+
+    if compiler_flags.fast_flags("-O2") == f"-O2 {compiler_flags.BASE_FLAGS}":
+        pytest.skip("no x86-64-v3 here")
+    ms = _ms(pred, 6, 2)
+    step, cond = condensed._horizon_substep(condensed._Horizon(ms)), condense(ms, 1e-6)
+    x, S0 = ms.X[:, : ms.N], ca.DM(np.tile(np.hstack([np.eye(ms.nx), np.zeros((ms.nx, 2))]), (1, ms.N)))
+    built = []
+    for flags in (("-O2", "-O1"), (compiler_flags.fast_flags("-O2"), compiler_flags.fast_flags("-O1"))):
+        st, co = compile_functions([step, cond], list(flags))
+        xs, S = x, S0
+        for a in condensed.substep_schedule(ms.substeps, ms.Ts):
+            xs, S = st(ms.w, ms.p, xs, S, ca.DM(a))
+        built.append(ca.Function("qp", [ms.w, ms.p], co(ms.w, ms.p, xs, S)))
+    for w, p in _points(ms, np.random.default_rng(5), 4):
+        for a, b in zip(built[0](w, p), built[1](w, p)):
+            assert np.array_equal(np.array(a), np.array(b))

@@ -14,6 +14,7 @@ from wdr_control.controllers.sensor_gate import SensorGate
 from wdr_control.model import OUT_IX, build_model, sea_phasors
 from wdr_control.model.sea import plant_size
 from wdr_control.model.wdr import make_env, sea_input
+from wdr_control.numerics import compiler_flags
 from wdr_control.numerics.compile_cache import compile_function
 from wdr_control.numerics.rk4 import rk4
 from wdr_control.plant import compiled_plant, measure
@@ -148,10 +149,10 @@ def test_cpu_flags_of_x86_64_v3_are_read_from_cpuinfo(tmp_path):
     (tmp_path / "yes").write_text(v3 + v3)
     (tmp_path / "one-lacks").write_text(v3 + v3.replace(" fma", ""))
     (tmp_path / "arm").write_text("Features\t: fp asimd\n")
-    assert compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "yes"))
-    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "one-lacks"))
-    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "arm"))
-    assert not compiled_plant.cpu_supports_x86_64_v3(str(tmp_path / "missing"))
+    assert compiler_flags.cpu_supports_x86_64_v3(str(tmp_path / "yes"))
+    assert not compiler_flags.cpu_supports_x86_64_v3(str(tmp_path / "one-lacks"))
+    assert not compiler_flags.cpu_supports_x86_64_v3(str(tmp_path / "arm"))
+    assert not compiler_flags.cpu_supports_x86_64_v3(str(tmp_path / "missing"))
 
 
 @pytest.mark.parametrize("components", [0, 25])
@@ -159,7 +160,8 @@ def test_instruction_set_flags_change_no_number(components):
     """The block built with the x86-64-v3 flags (vector registers, no FMA contraction) gives
     bit for bit what the block built with the base flags gives, in regular waves and in a
     JONSWAP sea, along 40 blocks (skipped where the CPU or compiler lacks x86-64-v3)."""
-    if compiled_plant.compile_flags() == compiled_plant.BASE_FLAGS:
+    plain = f"-O2 {compiler_flags.BASE_FLAGS}"
+    if compiled_plant.compile_flags() == plain:
         pytest.skip("no x86-64-v3 here")
     study = load_study(default_study_path())
     if components:
@@ -168,7 +170,7 @@ def test_instruction_set_flags_change_no_number(components):
         study = replace(study, waves=waves)
     plant, env = study_plant(study), study_envs(study)[0]
     fn = plant._c.block_function(10)
-    flags = (compiled_plant.BASE_FLAGS, f"{compiled_plant.BASE_FLAGS} {compiled_plant.X86_64_V3_FLAGS}")
+    flags = (plain, f"{plain} {compiler_flags.X86_64_V3_FLAGS}")
     extra = [plant.sea, plant.sea_rot, plant.theta] if plant.n_sea else [plant.theta]
     steppers = [compiled_plant.Stepper(compile_function(fn, opt=f), env, extra) for f in flags]
     for st in steppers:

@@ -59,6 +59,7 @@ import numpy as np
 
 from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
+from ..numerics.compiler_flags import fast_flags
 from .augmented_state import Z
 from .disturbances import Disturbances
 from .ekf_functions import (
@@ -192,7 +193,9 @@ def ekf_functions(
     )
     # -O1 for the prediction: about 3 s of gcc CPU; -O2 builds twice as long for 15 % faster code
     opts = ("-O1", "-O2", "-O2")
-    return tuple((compile_function(f, opt=o) if compile else f) for f, o in zip(functions, opts, strict=True))
+    return tuple(
+        (compile_function(f, opt=fast_flags(o)) if compile else f) for f, o in zip(functions, opts, strict=True)
+    )
 
 
 class CurrentEKF:

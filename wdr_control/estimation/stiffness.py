@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ..numerics.compile_cache import compile_function
+from ..numerics.compiler_flags import fast_flags
 from ..numerics.memo import memo
 from .prediction import PredictionModel
 
@@ -64,7 +65,7 @@ def _rollout_step(pred: PredictionModel) -> ca.Function:
     x, d = ca.SX.sym("x", pred.nx), ca.SX.sym("d")
     e = ca.SX.sym("env", len(pred.env_nominal))
     x_next = pred.step_ramp(x, d, d, ca.DM(_NO_CURRENT), 1.0 / _ROLLOUT_STEPS_PER_S, 1, e)
-    return compile_function(ca.Function("stiffness_step", [x, d, e], [x_next]), opt="-O1")
+    return compile_function(ca.Function("stiffness_step", [x, d, e], [x_next]), opt=fast_flags("-O1"))
 
 
 @memo(16)

@@ -16,9 +16,6 @@ An irregular sea is one more runtime input, ``sea`` (its components, zero-padded
 
 from __future__ import annotations
 
-import os
-import subprocess
-
 import casadi as ca
 import numpy as np
 
@@ -26,7 +23,8 @@ from ..model import ENV_NAMES, ModelParams, build_model
 from ..model import sea_phasors as phasors
 from ..model.params import RUNTIME_FIELDS, runtime_values, structure, with_runtime
 from ..model.sea import SEA_INPUT_FIELDS
-from ..numerics.compile_cache import compile_function, compiler
+from ..numerics.compile_cache import compile_function
+from ..numerics.compiler_flags import fast_flags
 from ..numerics.memo import memo
 from ..numerics.rk4 import rk4
 from .actuator import rudder_after_step
@@ -34,55 +32,11 @@ from .actuator import rudder_after_step
 NX = 12
 NXA = NX + 2  #: augmented state: x, rudder angle, time
 
-#: C compiler flags of the plant's functions on every machine.  Neither changes a result:
-#: CasADi's helpers (``casadi_sq``: ``x*x``) are exported functions, which ``-fPIC`` code calls
-#: through the symbol table unless ``-fno-semantic-interposition`` lets them be inlined (the
-#: irregular-sea step: 1,500 calls per step, 30 % of its time); ``-fno-math-errno`` lets
-#: ``sqrt`` be the correctly rounded instruction without the ``errno`` call path.
-BASE_FLAGS = "-O2 -fno-semantic-interposition -fno-math-errno"
 
-#: Added where the running CPU has the x86-64-v3 instruction set (AVX2, FMA, ...; the CPU
-#: flags of :func:`cpu_supports_x86_64_v3`) and the compiler knows it: wider registers and
-#: vector moves, the irregular-sea step ~20 % faster.  ``-ffp-contract=off`` forbids fusing
-#: ``a*b + c`` into an FMA (which rounds once instead of twice), so the results stay bit for
-#: bit those of :data:`BASE_FLAGS` (``tests/test_plant_speed_equivalence.py``).  The flags
-#: are part of the compile cache's key: a library built for one instruction set is never
-#: loaded on a machine that lacks it.
-X86_64_V3_FLAGS = "-march=x86-64-v3 -ffp-contract=off"
-
-#: the CPU flags (``/proc/cpuinfo``) that x86-64-v3 requires
-_V3_CPU_FLAGS = frozenset({"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "abm", "movbe", "xsave"})
-
-
-def cpu_supports_x86_64_v3(cpuinfo: str = "/proc/cpuinfo") -> bool:
-    """True when every processor listed in ``cpuinfo`` (Linux) has the x86-64-v3 flags;
-    False elsewhere (no such file, another architecture)."""
-    try:
-        with open(cpuinfo) as fh:
-            lines = [ln for ln in fh if ln.startswith("flags")]
-    except OSError:
-        return False
-    return bool(lines) and all(set(ln.partition(":")[2].split()) >= _V3_CPU_FLAGS for ln in lines)
-
-
-@memo(maxsize=1)
 def compile_flags() -> str:
-    """The C compiler flags of the plant's functions on this machine: :data:`BASE_FLAGS`, plus
-    :data:`X86_64_V3_FLAGS` where the CPU has that instruction set and the compiler accepts
-    the flags (checked once per process on an empty file)."""
-    cc = compiler()
-    if cc is None or not cpu_supports_x86_64_v3():
-        return BASE_FLAGS
-    try:
-        done = subprocess.run(
-            [cc, *X86_64_V3_FLAGS.split(), "-x", "c", "-c", "-o", os.devnull, os.devnull],
-            capture_output=True,
-            timeout=30,
-            check=False,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return BASE_FLAGS
-    return f"{BASE_FLAGS} {X86_64_V3_FLAGS}" if done.returncode == 0 else BASE_FLAGS
+    """The C compiler flags of the plant's functions on this machine
+    (:func:`~wdr_control.numerics.compiler_flags.fast_flags` at ``-O2``)."""
+    return fast_flags("-O2")
 
 
 def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:

@@ -37,6 +37,7 @@ from ...estimation import PredictionModel
 from ...estimation.ekf import ekf_functions as _ekf_functions
 from ...model import ENV_IX, ENV_NAMES, ModelParams
 from ...numerics import compile_cache
+from ...numerics.compiler_flags import fast_flags
 from ...numerics.memo import memo
 from .condensed import condensed_qp_data
 from .problem import CostWeights, RudderLimits
@@ -116,7 +117,7 @@ def _compiled_rk4_step(pred: PredictionModel, key: tuple) -> ca.Function:
     c, b, e = ca.SX.sym("c", 2), ca.SX.sym("b", 3), ca.SX.sym("env", len(pred.env_nominal))
     x_next = pred.rk4_step(x, h, u0, um, u1, c, e, b[:2], 1.0 + b[2])
     step = ca.Function("nmpc_rk4_step", [x, h, u0, um, u1, c, b, e], [x_next])
-    return compile_cache.compile_function(step, opt="-O1")
+    return compile_cache.compile_function(step, opt=fast_flags("-O1"))
 
 
 @memo(32)
