@@ -283,7 +283,7 @@ def main(argv=None) -> int:
 
 def _main(args, trees: dict[str, Path], work: Path) -> int:
     sys.path.insert(0, str(HERE))
-    from report import column, figure, write_result
+    from report import column, figure, old_new_columns, write_result
 
     recs = {k: work / f"{k}.npz" for k in trees}
     for k, tree in trees.items():  # also warms the cache
@@ -311,14 +311,7 @@ def _main(args, trees: dict[str, Path], work: Path) -> int:
         print(
             f"{label:24s} old median {om:.3f} ms p99 {op:.3f} | new median {nm:.3f} ms p99 {np99:.3f} | {nm / om:.3f}"
         )
-    step_cols = [
-        column("measure", "CurrentEKF.step, CPU"),
-        column("old_median", "old, median", "ms"),
-        column("old_p99", "old, p99", "ms"),
-        column("new_median", "new, median", "ms"),
-        column("new_p99", "new, p99", "ms"),
-        column("ratio", "median new / old"),
-    ]
+    step_cols = old_new_columns("CurrentEKF.step, CPU")
     tables = [{"title": "CurrentEKF.step on the default study", "columns": step_cols, "rows": rows}]
     figures = [
         figure("step median (replay), new", rows[1]["new_median"], "ms", "<= 0.25 ms"),

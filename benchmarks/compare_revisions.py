@@ -213,7 +213,7 @@ def main(argv=None) -> int:
                 data[name][key] += run[key]
     rows, figures = [], []
     sys.path.insert(0, str(HERE))
-    from report import column, figure, write_result
+    from report import column, figure, old_new_columns, write_result
 
     for key, label in MEASURES:
         stats = {k: (float(np.median(v[key])), float(np.percentile(v[key], 99))) for k, v in data.items()}
@@ -233,14 +233,7 @@ def main(argv=None) -> int:
             f"{label:34s} old median {stats['old'][0]:.3f} ms p99 {stats['old'][1]:.3f} | "
             f"new median {stats['new'][0]:.3f} ms p99 {stats['new'][1]:.3f} | ratio {ratio:.3f}"
         )
-    columns = [
-        column("measure", "per sample"),
-        column("old_median", "old, median", "ms"),
-        column("old_p99", "old, p99", "ms"),
-        column("new_median", "new, median", "ms"),
-        column("new_p99", "new, p99", "ms"),
-        column("ratio", "median new / old"),
-    ]
+    columns = old_new_columns("per sample")
     tables = [{"title": "default study, interleaved runs (CPU time)", "columns": columns, "rows": rows}]
     if args.instructions:
         ic = instructions(trees, args.ic_duration)

@@ -76,6 +76,19 @@ def column(key: str, label: str, unit: str = "") -> dict:
     return {"key": key, "label": label, "unit": unit}
 
 
+def old_new_columns(measure: str, unit: str = "ms") -> list[dict]:
+    """The columns of a table of medians and p99 of an old and a new checkout, with their
+    ratio: ``measure``, ``old_median``, ``old_p99``, ``new_median``, ``new_p99``, ``ratio``."""
+    return [
+        column("measure", measure),
+        column("old_median", "old, median", unit),
+        column("old_p99", "old, p99", unit),
+        column("new_median", "new, median", unit),
+        column("new_p99", "new, p99", unit),
+        column("ratio", "median new / old"),
+    ]
+
+
 def figure(name: str, value, unit: str = "", target: str = "") -> dict:
     out = {"name": name, "value": value, "unit": unit}
     if target:
