@@ -14,8 +14,9 @@ compiled code and load it again.  Here each such *immutable* builder is memoised
 * :func:`transcription`: the multiple-shooting transcription per (design model, horizon,
   period, RK4 steps, controlled heading, weights, rudder limits);
 * :func:`condensed_data`, :func:`ekf_functions`, :func:`compiled_rollout`: the compiled C
-  functions of the condensed QP, the EKF and the rules' roll-outs (accumulated calls of the
-  compiled shooting interval: one build per transcription serves every roll-out).
+  functions of the condensed QP, the EKF and the rules' roll-outs (each shooting interval a
+  chain of calls of one compiled RK4 step, :func:`_compiled_rk4_step`: one build per design
+  model serves every transcription, step count and roll-out).
 
 Mutable state is never shared: each controller gets its own solver (its buffers), estimator
 (``z``, ``P``), planner and rules; only Functions and transcriptions (whose lazily built
