@@ -10,7 +10,7 @@ import pytest
 from wdr_control.linear import trim
 from wdr_control.model import ENV_IX, ENV_NAMES, IX, OUTPUT_NAMES, build_model, make_env
 from wdr_control.model.hydrodynamics import foil_thrust
-from wdr_control.plant.compiled_plant import plant_step
+from wdr_control.plant.compiled_plant import initial_augmented, model_state, plant_step
 
 from .conftest import shipped_model
 
@@ -29,9 +29,10 @@ def run(P, variant, x0, rudder_deg, T, H=0.2, lam=8.0, current=None, dt=0.05, st
         env[ENV_IX["stokes_north_mps"]] = env[ENV_IX["stokes_east_mps"]] = 0.0
     n = int(round(T / dt))
     F = plant_step(P, variant, dt).mapaccum("acc", n)
-    xa = np.concatenate([x0, [math.radians(rudder_deg), 0.0]])
+    xa = initial_augmented(P, x0)
+    xa[12] = math.radians(rudder_deg)
     tr = np.asarray(F(xa, math.radians(rudder_deg), env))
-    y = np.asarray(M.output_fn.map(n)(tr[:12], tr[12], tr[13], env))
+    y = np.asarray(M.output_fn.map(n)(model_state(tr, variant), tr[12], tr[13], env))
     return tr, y
 
 
@@ -157,6 +158,7 @@ def test_options_change_the_model(P):
     x[IX["q"]] = 0.05
     x[IX["theta"]] = 0.1
     env = make_env(P, NS(height_m=0.2, length_m=8.0, direction_rad=0.0), None)
+    x = model_state(initial_augmented(P, x), "resolved")  # with the resolved model's extra states
     f0 = np.asarray(build_model(P, "resolved").f(x, 0.0, 0.3, env)).ravel()
     f1 = np.asarray(build_model(P.with_options(coriolis_block="consistent"), "resolved").f(x, 0.0, 0.3, env)).ravel()
     assert not np.allclose(f0, f1)

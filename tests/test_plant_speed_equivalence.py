@@ -18,7 +18,15 @@ from wdr_control.numerics import compiler_flags
 from wdr_control.numerics.compile_cache import compile_function
 from wdr_control.numerics.rk4 import rk4
 from wdr_control.plant import compiled_plant, measure
-from wdr_control.plant.compiled_plant import NX, exact_cse, plant_step
+from wdr_control.plant.compiled_plant import (
+    NX,
+    NXA,
+    augmented_next,
+    exact_cse,
+    initial_augmented,
+    model_state,
+    plant_step,
+)
 from wdr_control.plant.sensors import Measurement, draw_noise, noise_scales
 from wdr_control.settings import Sensors, Waves, default_study_path, load_study
 from wdr_control.simulation import _record, initial_state, make_controller, simulate, study_envs, study_plant
@@ -45,7 +53,7 @@ def test_exact_cse_of_the_regular_wave_step_is_bit_identical_and_smaller():
     f = plant_step(study.plant_model, "resolved", study.dt_s)
     g = _cse_step(f)
     assert g.n_instructions() < 0.95 * f.n_instructions()
-    x0 = np.concatenate([initial_state(study), [0.0, 0.0]])
+    x0 = initial_augmented(study.plant_model, initial_state(study))
     x0[3] = 0.3  # turning from the start
     assert _walk([f, g], x0, [study_envs(study)[0]], 400) == [0.0, 0.0]
 
@@ -58,10 +66,10 @@ def test_exact_cse_of_the_irregular_sea_step_is_bit_identical():
                   components=25, seed=1)  # fmt: skip
     P, dt, n = study.plant_model, study.dt_s, plant_size(25)
     model = build_model.__wrapped__(P, "resolved", n)
-    xa = ca.SX.sym("xa", NX + 2)
+    xa = ca.SX.sym("xa", NXA)
     rot = ca.SX.sym("rot", 2 * n)
     k1, ref0 = ca.Function("f0", [*model.inputs], [model.xdot, model.sea_ref_expr])(
-        xa[:NX], xa[NX], xa[NX + 1], model.env, model.sea
+        model_state(xa), xa[NX], xa[NX + 1], model.env, model.sea
     )
     f_ref = ca.Function("f", [*model.inputs, model.sea_ref], [model.xdot_ref])
     half = sea_phasors.advance_in_time(ref0, rot[:n], rot[n:], n)
@@ -73,16 +81,17 @@ def test_exact_cse_of_the_irregular_sea_step_is_bit_identical():
         return f_ref(x_, xa[NX], stage[0], model.env, model.sea, stage[1])
 
     t = xa[NX + 1]
-    x_new = rk4(rhs, xa[:NX], dt, None, (t + dt / 2, half), (t + dt, full))
+    x_new = rk4(rhs, model_state(xa), dt, None, (t + dt / 2, half), (t + dt, full))
     cmd = ca.SX.sym("cmd")
-    out = ca.vertcat(x_new, xa[NX] + 0 * cmd, t + dt)  # the rudder held: the sea part is what is checked
+    # the rudder held: the sea part is what is checked
+    out = augmented_next(xa, x_new, xa[NX] + 0 * cmd, t + dt, "resolved")
     f = ca.Function("step", [xa, cmd, model.env, model.sea, rot], [out])
     g = _cse_step(f)
     assert g.n_instructions() < f.n_instructions()
     sea = sea_input(waves, n).ravel()
     omega = sea.reshape(-1, n)[1]
     rots = np.concatenate([np.cos(omega * dt / 2), np.sin(omega * dt / 2)])
-    x0 = np.zeros(NX + 2)
+    x0 = initial_augmented(P, np.zeros(NX))
     x0[3], x0[NX] = 0.3, 0.1
     assert _walk([f, g], x0, [make_env(P, waves, None, None), sea, rots], 200) == [0.0, 0.0]
 
@@ -92,7 +101,7 @@ def test_stepper_gives_what_the_block_call_gives():
     plant = study_plant(study)
     env = study_envs(study)[0]
     block, stepper = plant.block(10), plant.stepper(10, env)
-    xa = np.concatenate([initial_state(study), [0.0, 0.0]])
+    xa = initial_augmented(study.plant_model, initial_state(study))
     stepper.xa[:] = xa
     for k in range(20):
         X, y = block(xa, 0.2 * math.sin(k), env)
@@ -119,10 +128,10 @@ def _reference_loop(study, spec):
     n_blocks = int(math.ceil(study.duration_s / (n * study.dt_s) - 1e-9))
     block = plant.block(n)
     rng = np.random.default_rng(study.sensors.seed if study.sensors else 0)
-    traj, cmds = np.empty((14, n_blocks * n + 1)), np.empty(n_blocks)
-    xa = np.concatenate([initial_state(study), [0.0, 0.0]])
+    traj, cmds = np.empty((NXA, n_blocks * n + 1)), np.empty(n_blocks)
+    xa = initial_augmented(study.plant_model, initial_state(study))
     traj[:, 0] = xa
-    y = np.asarray(plant.outputs(xa[:12], xa[12], xa[13], env)).ravel()
+    y = np.asarray(plant.outputs_at(xa, env)).ravel()
     ctl.reset()
     for k in range(n_blocks):
         meas = measure(k * n * study.dt_s, xa, y, env, study.sensors, rng)
@@ -174,7 +183,7 @@ def test_instruction_set_flags_change_no_number(components):
     extra = [plant.sea, plant.sea_rot, plant.theta] if plant.n_sea else [plant.theta]
     steppers = [compiled_plant.Stepper(compile_function(fn, opt=f), env, extra) for f in flags]
     for st in steppers:
-        st.xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
+        st.xa[:] = initial_augmented(study.plant_model, initial_state(study))
     for k in range(40):
         for st in steppers:
             st.advance(0.3 * math.sin(k / 3))

@@ -12,7 +12,7 @@ from wdr_control.model import build_model, sea_phasors
 from wdr_control.model.sea import plant_size
 from wdr_control.model.wdr import make_env, sea_input
 from wdr_control.numerics.rk4 import rk4 as rk4_step
-from wdr_control.plant.compiled_plant import Plant
+from wdr_control.plant.compiled_plant import Plant, initial_augmented, model_state
 from wdr_control.settings import Current, Waves, default_study_path, load_study
 
 
@@ -90,16 +90,18 @@ def _local_errors(tp, hs, seconds=10.0):
     def rk4(x, t, h):  # the project's RK4 step on the directly evaluated model
         return rk4_step(rhs, x, h, t, t + h / 2, t + h)
 
-    xa = np.zeros(14)
-    xa[6], xa[12] = 0.3, 0.1
+    x0 = np.zeros(12)
+    x0[6] = 0.3
+    xa = initial_augmented(P, x0)
+    xa[12] = 0.1
     phasor_error, rk4_error = [], []
     for _ in range(int(round(seconds / dt)) // 10):
         X = block(xa, 0.1, env)[0].copy()
         starts = np.column_stack([xa, X[:, :-1]])
         for j in range(10):
-            x, t = starts[:12, j], starts[13, j]
+            x, t = model_state(starts[:, j]), starts[13, j]
             one = rk4(x, t, dt)
-            phasor_error.append(np.max(np.abs(X[:12, j] - one)))
+            phasor_error.append(np.max(np.abs(model_state(X[:, j]) - one)))
             rk4_error.append(np.max(np.abs(rk4(rk4(x, t, dt / 2), t + dt / 2, dt / 2) - one)))
         xa = X[:, -1]
     return np.array(phasor_error), np.array(rk4_error)

@@ -29,6 +29,7 @@ from .model import IX, OUT_IX, ModelParams, make_env
 from .model.sea import plant_size
 from .model.wdr import is_irregular, make_sea, sea_input
 from .plant import Plant, measure
+from .plant.compiled_plant import NXA
 from .plant.sensors import draw_noise, noise_scales
 from .settings.study import ControllerSpec, Criteria, Study
 
@@ -269,12 +270,12 @@ def simulate(
     # the same numbers as six draws per sample, scaled by the standard deviations
     noise = noise_scales(sens) * draw_noise(sens, rng, n_blocks)
 
-    traj = np.empty((14, n_blocks * n + 1))
+    traj = np.empty((NXA, n_blocks * n + 1))
     plant_loop = plant.stepper(n, env_true)
     xa = plant_loop.xa  # advanced in place by plant_loop.advance
-    xa[:] = np.concatenate([initial_state(study), [0.0, 0.0]])
+    xa[:] = plant.initial(initial_state(study))
     traj[:, 0] = xa
-    y = np.asarray(plant.outputs(xa[:12], xa[12], xa[13], env_true)).ravel()
+    y = np.asarray(plant.outputs_at(xa, env_true)).ravel()
     cmds = np.empty(n_blocks)
     logs: dict[str, np.ndarray] = {}
     _guarded(study, ctl, 0.0, ctl.reset)

@@ -72,6 +72,21 @@ class ModelParams:
     #: the same ratio with and against the waves over the wave frequency (averaged variant):
     #: (wave frequencies rad/s increasing, ratios with the waves, ratios against them); None: the constant above
     averaged_orbital_table: tuple | None = None
+    #: "foils": thrust from the glider's relative inflow (:mod:`~wdr_control.model.foils`);
+    #: "table": the Table 2 mean thrust driven by the float's heave (the earlier closure)
+    thrust_closure: str = "table"
+    foil_area: float = 1.0  # m^2, planform of all foils together
+    foil_pitch_stop: float = 0.35  # rad, pitch of a foil at its stop
+    foil_lift_slope: float = 3.5  # 1/rad
+    foil_lift_max: float = 1.0  # smooth stall: C_L = C_Lmax tanh(a alpha / C_Lmax)
+    foil_drag_zero: float = 0.03
+    foil_drag_induced: float = 0.1  # C_D = C_D0 + k C_L^2
+    foil_body_heave_quadratic: float = 200.0  # N s^2/m^2, glider heave drag without its foils (foils closure)
+    foil_phase_points: int = 8  # wave-averaged variant: quadrature points on half a wave cycle
+    umbilical_stiffness: float = 2.0e4  # N/m, the stiff-when-taut link (umbilical.py)
+    umbilical_damping: float = 2.0e3  # N s/m, when taut
+    umbilical_thrust_tension: float = 20.0  # N, thrust passed on with tanh(F / this)
+    wave_mean_time: float = 10.0  # s, low-pass of the float velocity that carries the wave-mean point
     air_density: float = 1.225  # kg/m^3
     windage_surge: float = 0.0  # m^2, C_D A of the float above water, head-on
     windage_sway: float = 0.0  # m^2, C_D A of the float above water, broadside

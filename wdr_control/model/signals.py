@@ -14,6 +14,12 @@ from __future__ import annotations
 #: glider headings, surge/sway of the CG, roll/pitch rates, float and glider yaw rates.
 STATE_NAMES = ("xi", "eta", "phi", "theta", "psi_F", "psi_G", "u", "v", "p", "q", "r_F", "r_G")
 IX = {n: i for i, n in enumerate(STATE_NAMES)}
+#: The wave-resolved plant's extra states, after :data:`STATE_NAMES`: the umbilical's
+#: extension (m, > 0 stretched, < 0 slack) and its rate (m/s), and the low-passed horizontal
+#: velocity of the float hinge (north, east; m/s) that carries the wave-mean point at which
+#: the sea is sampled (docs/model.md, "Stokes drift once").
+AUX_NAMES = ("e_U", "de_U", "v_mean_n", "v_mean_e")
+AUX_IX = {n: len(STATE_NAMES) + i for i, n in enumerate(AUX_NAMES)}
 
 #: Environment vector (constant over a run), SI units and radians.  ``wave_*`` is the regular
 #: wave (for an irregular sea: the equivalent regular wave of ``sea.equivalent_regular``,
@@ -31,7 +37,7 @@ ENV_IX = {n: i for i, n in enumerate(ENV_NAMES)}
 OUTPUT_NAMES = ("psi_F", "psi_G", "r_F", "r_G", "u_F", "v_F", "u_G", "v_G", "theta", "phi",
                 "north", "east", "float_north", "float_east", "zeta_F", "thrust",
                 "float_vn", "float_ve", "w", "u_F_rel", "u_G_rel", "wave_elevation", "tension",
-                "rudder_inflow_angle", "Z_F")
+                "rudder_inflow_angle", "Z_F", "slack", "w_G_rel")
 # fmt: on
 OUT_IX = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
@@ -64,6 +70,8 @@ SIGNALS = {
     "thrust": ("thrust", "N"),
     "wave_elevation": ("wave_elevation", "m"),
     "tension": ("tension", "N"),
+    "slack": ("umbilical_slack", "m"),
+    "w_G_rel": ("glider_heave_rel", "m/s"),
     "rudder_inflow_angle": ("rudder_inflow_angle", "rad"),
 }
 

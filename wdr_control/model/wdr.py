@@ -5,6 +5,9 @@ MPC prediction model.
 
 State (Eq. 1), SI units and radians:
     x = [xi, eta, phi, theta, psi_F, psi_G, u, v, p, q, r_F, r_G]
+and, in the wave-resolved variant only, the extra states :data:`~.signals.AUX_NAMES` (the
+umbilical's extension and its rate, :mod:`.umbilical`; the low-passed float velocity that
+carries the wave-mean point where the sea is sampled).
 Input: rudder angle delta (rad, > 0 turns to starboard).
 Environment vector (constant over a run): see :data:`ENV_NAMES` and :func:`make_env`.
 Variants: ``"resolved"`` (float heave from a regular Airy wave, Sec. 4) and ``"averaged"``
@@ -13,7 +16,7 @@ Variants: ``"resolved"`` (float heave from a regular Airy wave, Sec. 4) and ``"a
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
 
@@ -25,6 +28,7 @@ from ..numerics.rk4 import rk4
 from . import kinematics as kin
 from . import sea
 from . import sea_phasors as phasors
+from .foils import foil_forces, mean_foil_thrust
 from .forces import assemble, control, restoring
 from .hydrodynamics import (
     float_forces,
@@ -37,7 +41,8 @@ from .hydrodynamics import (
 )
 from .params import ModelParams
 from .rigid_body import additional_forces, coriolis_forces, mass_matrix, rotation_entries
-from .signals import ENV_IX, ENV_NAMES, IX, STATE_NAMES
+from .signals import AUX_IX, AUX_NAMES, ENV_IX, ENV_NAMES, IX, STATE_NAMES
+from .umbilical import axial_acceleration, link_tension, thrust_transmission
 
 GRAVITY = sea.GRAVITY
 
@@ -132,7 +137,10 @@ class WDRModel:
     sea_ref_expr: ca.SX = None  # type: ignore[assignment]
     xdot_ref: ca.SX = None  # type: ignore[assignment]
 
-    nx = 12
+    @property
+    def nx(self) -> int:
+        """Length of the state: 12 (Eq. 1), plus :data:`~.signals.AUX_NAMES` when resolved."""
+        return self.x.shape[0]
 
     @property
     def inputs(self) -> list:
@@ -190,7 +198,8 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
         raise ValueError(f"variant must be 'resolved' or 'averaged', got {variant!r}")
     if n_sea and variant != "resolved":
         raise ValueError("a sea input needs the 'resolved' variant")
-    x = ca.SX.sym("x", 12)
+    resolved = variant == "resolved"
+    x = ca.SX.sym("x", len(STATE_NAMES) + (len(AUX_NAMES) if resolved else 0))
     delta = ca.SX.sym("delta")
     t = ca.SX.sym("t")
     env = ca.SX.sym("env", len(ENV_NAMES))
@@ -212,23 +221,41 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     vF_ned_h = RNO @ ca.vertcat(u - q * dF, v + p * dF, 0)  # Eq. (6), w-part omitted
     l_c = P.float_hydro.lateral_center_aft
     pC_ned = pF_ned[:2] - l_c * ca.vertcat(ca.cos(psi_F), ca.sin(psi_F))  # centre of lateral resistance
+    if resolved:
+        # Stokes drift once (docs/model.md): the sea is sampled at the float's wave-mean point,
+        # which moves with the low-passed float velocity v_mean (first-order Lagrangian
+        # kinematics); the float's own orbital excursion then adds no drift of its own, and the
+        # surface Stokes drift enters once, explicitly, below
+        e_U, de_U = x[AUX_IX["e_U"]], x[AUX_IX["de_U"]]
+        v_mean = ca.vertcat(x[AUX_IX["v_mean_n"]], x[AUX_IX["v_mean_e"]])
+        p_h = pF_ned[:2] - P.wave_mean_time * v_mean
+        p_c, v_sample = p_h + (pC_ned - pF_ned[:2]), v_mean
+    else:
+        p_h, p_c, v_sample = pF_ned[:2], pC_ned, vF_ned_h
     if n_sea:
         a_w, om_w, k_w, cb_w, sb_w, ph_w = _components(sea_vec, n_sea)
     else:
         a_w, om_w, k_w, b_w = (E[n] for n in ("wave_amp_m", "wave_freq_rads", "wave_number_radpm", "wave_dir_rad"))
         cb_w, sb_w, ph_w = ca.cos(b_w), ca.sin(b_w), 0
     n_ph = max(n_sea, 1)
-    ref_exact = phasors.exact(k_w, cb_w, sb_w, om_w, ph_w, pF_ned[:2], pC_ned, t)
+    ref_exact = phasors.exact(k_w, cb_w, sb_w, om_w, ph_w, p_h, p_c, t)
     # irregular seas: the phasors come from a reference (the plant's RK4 step sets it once per
     # step, sea_phasors); elsewhere the reference is the exact one at the point itself
     sea_ref = ca.SX.sym("sea_ref", phasors.reference_size(n_sea)) if n_sea else ref_exact
-    cos_chi, sin_chi, cos_chi_c, _ = phasors.at_points(sea_ref, k_w, cb_w, sb_w, pF_ned[:2], pC_ned, n_ph)
-    chi_dot = k_w * (vF_ned_h[0] * cb_w + vF_ned_h[1] * sb_w) - om_w  # -encounter frequency
+    cos_chi, sin_chi, cos_chi_c, _ = phasors.at_points(sea_ref, k_w, cb_w, sb_w, p_h, p_c, n_ph)
+    chi_dot = k_w * (v_sample[0] * cb_w + v_sample[1] * sb_w) - om_w  # -encounter frequency
     cb, sb = cb_w, sb_w
     V2 = ca.sum1(ca.vec((a_w * chi_dot) ** 2))  # squared heave-velocity amplitude at encounter
     A2 = ca.sum1(ca.vec(a_w**2))
     orb_h = ca.vertcat(0, 0, 0)  # orbital velocity at the hinge (NED)
+    orb_G = ca.vertcat(0, 0, 0)  # orbital velocity at the glider (NED, down positive)
     v_orb_clr = 0
+    # deep-water decay of the orbital flow at the glider's depth L cos(phi) cos(theta)
+    decay = ca.exp(-k_w * P.L * ca.cos(phi) * ca.cos(theta))
+    # wave-averaged foil inflow: amplitude of the glider's heave relative to the water, per
+    # component (the float's heave at encounter minus the orbital heave at the glider's depth),
+    # as one sinusoid of the same mean square (taut umbilical)
+    W_rel = ca.sqrt(ca.sum1(ca.vec((a_w * (chi_dot + om_w * decay)) ** 2)) + 1e-12)
     # averaged variant: squared amplitude of the surge flow relative to the float that the
     # orbital velocity causes (the mean effect on the float's relative-velocity drag of the
     # Eq. (16) text; closure in docs/model.md, the sea as the heading controller sees it): the
@@ -254,6 +281,9 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
         u_orb_c = a_w * om_w * cos_chi_c
         orb_c = ca.vertcat(ca.sum1(ca.vec(u_orb_c * cb)), ca.sum1(ca.vec(u_orb_c * sb)), 0)
         v_orb_clr = (RzF.T @ (orb_c - orb_h))[1]
+        u_orb_G = a_w * om_w * decay * cos_chi
+        w_orb_G = -ca.sum1(ca.vec(a_w * om_w * decay * sin_chi))
+        orb_G = ca.vertcat(ca.sum1(ca.vec(u_orb_G * cb)), ca.sum1(ca.vec(u_orb_G * sb)), w_orb_G)
         u_orb_sq = 0
     else:
         elevation, zeta_F, w_F, dw_F = 0 * t, 0 * t, 0 * t, 0 * t
@@ -275,6 +305,8 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     stokes = ca.vertcat(E["stokes_north_mps"], E["stokes_east_mps"], 0)
     vFr = vF - RzF.T @ (c_ned + stokes + orb_h)
     vGr = vG - E["current_on_glider"] * (kin.rot_z(psi_G).T @ c_ned)
+    if resolved:  # the orbital flow at the glider and its motion along a slack/stretched umbilical
+        vGr = vGr - kin.rot_z(psi_G).T @ orb_G + ca.vertcat(0, 0, de_U)
     Vw, beta_a = E["wind_speed_mps"], E["wind_dir_rad"]
     wind_rel = RzF.T @ ca.vertcat(Vw * ca.cos(beta_a), Vw * ca.sin(beta_a), 0) - vF
 
@@ -282,12 +314,26 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     X_a, Y_a, N_a = wind_forces(P, wind_rel, r_F)
     X_F, Y_F = X_f + X_a, Y_f + Y_a
     N_F = N_f + N_a - P.added_yaw * P.Iz_F * drF
-    F_g, N_g = glider_forces(P, vGr, r_G, aG)
+    if P.thrust_closure == "foils":  # the foils' heave force is modelled: the rest of the glider's heave drag
+        P_g = replace(P, glider_hydro=replace(P.glider_hydro, heave_quadratic=P.foil_body_heave_quadratic))
+    else:
+        P_g = P
+    F_g, N_g = glider_forces(P_g, vGr, r_G, aG)
     N_g = N_g - P.added_yaw * P.Iz_G * drG
     X_r, Y_r, N_r = rudder_forces(P, delta, vGr, r_G)  # Eq. (45)
-    T = foil_thrust(P, V2, A2, vGr[0])
-    if variant == "resolved" and P.thrust_pulse == "heave_squared":
-        T = T * 2 * w_F**2 / (V2 + 1e-12)  # same mean, pulsed with the heave velocity
+    if P.thrust_closure == "foils":  # thrust and heave force of the foils (foils.py)
+        if resolved:
+            T, Z_foil = foil_forces(P, vGr[0], vGr[2])
+            F_g = F_g + ca.vertcat(0, 0, Z_foil)
+        else:  # the cycle mean of the thrust; the heave force averages out (odd in w_r)
+            T = mean_foil_thrust(P, vGr[0], W_rel, P.foil_phase_points)
+    else:
+        T = foil_thrust(P, V2, A2, vGr[0])
+        if resolved and P.thrust_pulse == "heave_squared":
+            T = T * 2 * w_F**2 / (V2 + 1e-12)  # same mean, pulsed with the heave velocity
+    if resolved:  # the thrust reaches the robot only through the taut umbilical
+        F_link = link_tension(P, e_U, de_U)
+        T = T * thrust_transmission(P, F_link)
     G_ctl = ca.vertcat(T + X_r, Y_r, 0)
 
     # Z^F: the vertical force that keeps the float on the prescribed surface, from the heave
@@ -319,10 +365,16 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     dphi, dtheta = kin.attitude_rates(phi, theta, p, q, r)  # Eq. (14)
     dpos = kin.position_rates(phi, theta, psi_G, u, v, w)  # Eq. (15)
     xdot = ca.vertcat(dpos[0], dpos[1], dphi, dtheta, r_F, r_G, accel)
+    Z_F_sol, tension_sol = ca.substitute([Z_F, tension], [acc], [accel])
+    slack, w_G_rel = 0 * t, 0 * t
+    if resolved:
+        e_ddot = axial_acceleration(P, tension_sol, F_link)
+        dv_mean = (vF_ned_h[:2] - v_mean) / P.wave_mean_time
+        xdot = ca.vertcat(xdot, de_U, e_ddot, dv_mean)
+        tension_sol, slack, w_G_rel = F_link, ca.fmax(-e_U, 0), vGr[2]
 
     vF_ned = RzF @ vF
     inflow, _ = rudder_inflow_angle(P, vGr, r_G)
-    Z_F_sol, tension_sol = ca.substitute([Z_F, tension], [acc], [accel])
     outputs = ca.vertcat(
         psi_F,
         psi_G,
@@ -349,6 +401,8 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
         tension_sol,
         inflow,
         Z_F_sol,
+        slack,
+        w_G_rel,
     )
     model = WDRModel(P, variant, x, delta, t, env, xdot, outputs, M_eff, sea_vec, n_sea)
     if n_sea:  # the general-purpose expressions evaluate the sea at the point itself

@@ -4,7 +4,9 @@ Per controller sample there is one call into compiled code that advances the pla
 ``period_s / dt_s`` steps (the C-compiled RK4 step with the rudder actuator, called that many
 times in sequence), so there is no Python work per plant step; the closed loop makes that call
 through a :class:`Stepper` (preallocated buffers, the state advanced in place).  Augmented
-state ``xa = [x (STATE_NAMES); rudder (rad); t (s)]``.
+state ``xa = [x (STATE_NAMES); rudder (rad); t (s); AUX_NAMES]`` (the wave-resolved model's
+extra states last, so that ``xa[:12]``, ``xa[12]``, ``xa[13]`` keep their meaning; the
+wave-averaged variant carries them unchanged).
 
 The environment (waves, current, thrust) and the vehicle's scalar coefficients
 (:data:`~wdr_control.model.params.RUNTIME_FIELDS`, a vector ``theta``) are runtime inputs of
@@ -23,6 +25,7 @@ from ..model import ENV_NAMES, ModelParams, build_model
 from ..model import sea_phasors as phasors
 from ..model.params import RUNTIME_FIELDS, runtime_values, structure, with_runtime
 from ..model.sea import SEA_INPUT_FIELDS
+from ..model.signals import AUX_NAMES
 from ..numerics.compile_cache import compile_function
 from ..numerics.compiler_flags import fast_flags
 from ..numerics.memo import memo
@@ -30,7 +33,34 @@ from ..numerics.rk4 import rk4
 from .actuator import rudder_after_step
 
 NX = 12
-NXA = NX + 2  #: augmented state: x, rudder angle, time
+NAUX = len(AUX_NAMES)
+NXA = NX + 2 + NAUX  #: augmented state: x, rudder angle, time, the resolved model's extra states
+
+
+def model_state(xa, variant: str = "resolved"):
+    """The model's state (the resolved variant: x and AUX_NAMES) inside an augmented state
+    (any CasADi type or a numpy array, rows first)."""
+    if variant != "resolved":
+        return xa[:NX]
+    if isinstance(xa, np.ndarray):
+        return np.concatenate([xa[:NX], xa[NX + 2 :]], axis=0)
+    return ca.vertcat(xa[:NX], xa[NX + 2 :])
+
+
+def augmented_next(xa, x_new, d_new, t_new, variant: str):
+    """The augmented state after a step from the model's new state ``x_new``."""
+    aux = x_new[NX:] if variant == "resolved" else xa[NX + 2 :]
+    return ca.vertcat(x_new[:NX], d_new, t_new, aux)
+
+
+def initial_augmented(P: ModelParams, x0: np.ndarray) -> np.ndarray:
+    """The augmented state at rest in the rudder at 0 and t = 0 from the model state ``x0``
+    (12): the umbilical stretched by the glider's weight in water (W / k), the wave-mean
+    velocity equal to the CG's horizontal velocity."""
+    x0 = np.asarray(x0, float)
+    psi, u, v = x0[5], x0[6], x0[7]
+    vn, ve = u * np.cos(psi) - v * np.sin(psi), u * np.sin(psi) + v * np.cos(psi)
+    return np.concatenate([x0[:NX], [0.0, 0.0], [P.W / P.umbilical_stiffness, 0.0, vn, ve]])
 
 
 def compile_flags() -> str:
@@ -50,11 +80,15 @@ def plant_step(P: ModelParams, variant: str, dt: float) -> ca.Function:
     xa = ca.SX.sym("xa", NXA)
     cmd = ca.SX.sym("cmd")
     env = ca.SX.sym("env", len(ENV_NAMES))
-    x, d, t = xa[:NX], xa[NX], xa[NX + 1]
+    x, d, t = model_state(xa, variant), xa[NX], xa[NX + 1]
     d_new = rudder_after_step(P, d, cmd, dt)
     x_new = model.rk4_expr(x, d_new, t, env, dt)
     return ca.Function(
-        "wdr_plant_step", [xa, cmd, env], [ca.vertcat(x_new, d_new, t + dt)], ["xa", "cmd", "env"], ["xa_next"]
+        "wdr_plant_step",
+        [xa, cmd, env],
+        [augmented_next(xa, x_new, d_new, t + dt, variant)],
+        ["xa", "cmd", "env"],
+        ["xa_next"],
     )
 
 
@@ -82,12 +116,12 @@ class _CompiledPlant:
         theta = ca.SX.sym("theta", len(RUNTIME_FIELDS))
         Ps = with_runtime(S, [theta[i] for i in range(len(RUNTIME_FIELDS))])
         model = build_model.__wrapped__(Ps, variant, n_sea)  # symbolic coefficients: not memoised
-        self.n_sea = n_sea
+        self.n_sea, self.variant = n_sea, variant
         xa = ca.SX.sym("xa", NXA)
         cmd = ca.SX.sym("cmd")
         env = model.env
         sea = [model.sea] if n_sea else []
-        x, d, t = xa[:NX], xa[NX], xa[NX + 1]
+        x, d, t = model_state(xa, variant), xa[NX], xa[NX + 1]
         d_new = rudder_after_step(Ps, d, cmd, dt)
         if n_sea:
             x_new, rot = self._rk4_irregular(model, theta, x, d_new, t, dt)
@@ -99,7 +133,9 @@ class _CompiledPlant:
         # once): the RK4 stages' repeated sines and cosines of the headings and attitude angles
         # (regular waves: 206 -> 58 per step) and repeated products
         self._step = ca.Function(
-            "wdr_plant_step_theta", [xa, cmd, env, *sea, theta], [exact_cse(ca.vertcat(x_new, d_new, t + dt))]
+            "wdr_plant_step_theta",
+            [xa, cmd, env, *sea, theta],
+            [exact_cse(augmented_next(xa, x_new, d_new, t + dt, variant))],
         )
         sfx = f"_sea{n_sea}" if n_sea else ""
         self._out_sx = ca.Function(
@@ -158,7 +194,7 @@ class _CompiledPlant:
         for _ in range(n):
             x = self._step(x, cmd, env, *sea, *rot, th)
             cols.append(x)
-        y = self._out_sx(x[:NX], x[NX], x[NX + 1], env, *sea, th)
+        y = self._out_sx(model_state(x, self.variant), x[NX], x[NX + 1], env, *sea, th)
         sfx = f"_sea{self.n_sea}" if self.n_sea else ""
         return ca.Function(f"wdr_block{n}{sfx}", [xa, cmd, env, *sea, *rot, th], [ca.horzcat(*cols), y])
 
@@ -201,8 +237,16 @@ class Plant:
         return [self.sea, self.theta] if self.n_sea else [self.theta]
 
     def outputs(self, x, delta, t, env):
-        """Model outputs (OUTPUT_NAMES) at one state."""
+        """Model outputs (OUTPUT_NAMES) at one model state (:func:`model_state`)."""
         return self._c.outputs(x, delta, t, env, *self._extra())
+
+    def outputs_at(self, xa, env):
+        """Model outputs (OUTPUT_NAMES) at one augmented state (NXA)."""
+        return self.outputs(model_state(np.asarray(xa, float), self.variant), xa[NX], xa[NX + 1], env)
+
+    def initial(self, x0) -> np.ndarray:
+        """The augmented state (NXA) at t = 0 from a model state ``x0`` (12): :func:`initial_augmented`."""
+        return initial_augmented(self.P, x0)
 
     def stepper(self, n: int, env: np.ndarray) -> Stepper:
         """A new :class:`Stepper`: n plant steps per call in the environment ``env`` (a copy)."""
@@ -221,7 +265,7 @@ class Plant:
         n = traj.shape[1]
         if n not in self._maps:
             self._maps[n] = _Buffered(self._c.outputs.map(n))
-        return self._maps[n](traj[:NX], traj[NX], traj[NX + 1], env, *self._extra())[0].copy()
+        return self._maps[n](model_state(traj, self.variant), traj[NX], traj[NX + 1], env, *self._extra())[0].copy()
 
 
 @memo(maxsize=8)

@@ -65,7 +65,7 @@ def measure(
     ----------
     t : float
         Time (s).
-    xa : array (14,)
+    xa : array (NXA,)
         Augmented plant state ``[x (12); rudder (rad); t (s)]``.
     y : array
         Model outputs (``OUTPUT_NAMES``) at ``xa``.

@@ -63,6 +63,18 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "thrust.height_exponent": (0.0, 10.0),
     "thrust.operating_speed_mps": (1e-3, 10.0),
     "thrust.speed_sensitivity": (0.0, 100.0),
+    "hydro.wave_mean_time_s": (0.5, 1e4),
+    "foils.area_m2": (1e-4, 100.0),
+    "foils.pitch_stop_deg": (0.5, 80.0),
+    "foils.lift_slope_per_rad": (1e-3, 20.0),
+    "foils.lift_max": (1e-3, 5.0),
+    "foils.drag_zero": (0.0, 10.0),
+    "foils.drag_induced": (0.0, 10.0),
+    "foils.body_heave_quadratic_nsspmm": (0.0, 1e7),
+    "foils.phase_points": (2, 64),
+    "umbilical.stiffness_npm": (1.0, 1e7),
+    "umbilical.damping_nspm": (0.0, 1e7),
+    "umbilical.thrust_tension_n": (1e-3, 1e6),
     "windage.air_density_kgm3": (0.01, 10.0),
     "windage.surge_area_m2": (0.0, 100.0),
     "windage.sway_area_m2": (0.0, 100.0),
@@ -108,8 +120,9 @@ def apply_overrides(
     """A copy of a parsed model file with ``[plant.scale]`` factors and ``[plant.set]`` values
     applied to its dotted keys (``"hydro.float.surge_quadratic_nsspmm"``).
 
-    A scaled key must hold a number in the model file; a set key must be a number and either
-    exist in the file or be a key the model reader knows (checked when the file is read).
+    A scaled key must hold a number in the model file; a set key must be a number (or a text
+    for a choice key such as ``"thrust.closure"``) and either exist in the file or be a key the
+    model reader knows (checked when the file is read).
     Mistakes raise :class:`ConfigError` naming ``source`` (the study file) and the key
     ``plant.scale."<dotted key>"``.
     """
@@ -118,7 +131,9 @@ def apply_overrides(
     for table, values in (("scale", scale or {}), ("set", set or {})):
         for dotted, value in values.items():
             key = f'{prefix}.{table}."{dotted}"'
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+            if table == "set" and isinstance(value, str):  # a choice key such as "thrust.closure"
+                pass
+            elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
                 raise ConfigError(source, key, f"expected a finite number, got {value!r}")
             if table == "scale" and value <= 0:
                 raise ConfigError(source, key, f"a scale factor must be > 0, got {value!r}")
@@ -136,6 +151,10 @@ def apply_overrides(
                 if isinstance(cur, bool) or not isinstance(cur, (int, float)):
                     raise ConfigError(source, key, f"{dotted!r} is not a number in {where} ({cur!r})")
                 node[leaf] = float(cur) * float(value)
+            elif isinstance(value, str):
+                if cur is not None and not isinstance(cur, str):
+                    raise ConfigError(source, key, f"{dotted!r} is a number in {where}, got the text {value!r}")
+                node[leaf] = value
             else:
                 if cur is not None and (isinstance(cur, bool) or not isinstance(cur, (int, float))):
                     raise ConfigError(source, key, f"{dotted!r} is not a number in {where} ({cur!r})")
@@ -210,6 +229,7 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     gl = _body(hy.table("glider", required=True))
     orb_ratio = _num(hy, "hydro", "averaged_orbital_ratio", 0.0)
     orb_table = _orbital_table(hy)
+    wave_mean = _num(hy, "hydro", "wave_mean_time_s", 10.0, unit="s")
     hy.finish()
 
     rd = top.table("rudder", required=True)
@@ -258,7 +278,10 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     u_op = _num(th, "thrust", "operating_speed_mps", 0.3, unit="m/s")
     k_u = _num(th, "thrust", "speed_sensitivity", 0.5)
     pulse = th.string("pulse", "mean", choices=("mean", "heave_squared"))
+    closure = th.string("closure", "table", choices=("table", "foils"))
     th.finish()
+    foils = _foils(top, closure)
+    umbilical = _umbilical(top)
 
     wa = top.table("windage")
     windage = {}
@@ -291,9 +314,44 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
         rudder_stall=math.radians(stall), thrust_lambda_ref=lam_ref, averaged_orbital_ratio=orb_ratio,
         averaged_orbital_table=orb_table,
         thrust_H_ref=H_ref, thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
-        thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, **windage, **opts
+        thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, thrust_closure=closure,
+        wave_mean_time=wave_mean, **foils, **umbilical, **windage, **opts
     )
     # fmt: on
+
+
+def _foils(top: TableReader, closure: str) -> dict[str, Any]:
+    """``[foils]``: the foil closure's coefficients (required with ``[thrust] closure = "foils"``)."""
+    fo = top.table("foils", required=closure == "foils")
+    if fo is None:
+        return {}
+    pp_lo, pp_hi = BOUNDS["foils.phase_points"]
+    out = dict(
+        foil_area=_num(fo, "foils", "area_m2", required=True, unit="m^2"),
+        foil_pitch_stop=math.radians(_num(fo, "foils", "pitch_stop_deg", required=True, unit="deg")),
+        foil_lift_slope=_num(fo, "foils", "lift_slope_per_rad", required=True, unit="1/rad"),
+        foil_lift_max=_num(fo, "foils", "lift_max", required=True),
+        foil_drag_zero=_num(fo, "foils", "drag_zero", 0.03),
+        foil_drag_induced=_num(fo, "foils", "drag_induced", 0.1),
+        foil_body_heave_quadratic=_num(fo, "foils", "body_heave_quadratic_nsspmm", 200.0, unit="N s^2/m^2"),
+        foil_phase_points=fo.integer("phase_points", 8, min=pp_lo, max=pp_hi),
+    )
+    fo.finish()
+    return out
+
+
+def _umbilical(top: TableReader) -> dict[str, Any]:
+    """``[umbilical]``: the stiff-when-taut link of the wave-resolved plant (optional)."""
+    um = top.table("umbilical")
+    if um is None:
+        return {}
+    out = dict(
+        umbilical_stiffness=_num(um, "umbilical", "stiffness_npm", 2.0e4, unit="N/m"),
+        umbilical_damping=_num(um, "umbilical", "damping_nspm", 2.0e3, unit="N s/m"),
+        umbilical_thrust_tension=_num(um, "umbilical", "thrust_tension_n", 20.0, unit="N"),
+    )
+    um.finish()
+    return out
 
 
 def _vec_plain(row, th: TableReader) -> tuple[float, ...]:

@@ -48,7 +48,7 @@ MAX_SEED = 2**63 - 1
 def run_memory_bytes(duration_s: float, dt_s: float, record_dt_s: float) -> float:
     """Memory (bytes) a run allocates: the augmented trajectory (14 floats per plant step)
     and the recorded columns (about 64 floats per record)."""
-    return 8.0 * (14 * (duration_s / dt_s + 1) + 64 * (duration_s / record_dt_s + 1))
+    return 8.0 * (18 * (duration_s / dt_s + 1) + 64 * (duration_s / record_dt_s + 1))
 
 
 @dataclass(frozen=True)
