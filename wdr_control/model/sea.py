@@ -56,6 +56,62 @@ def spreading_exponent(spreading_rad: float) -> float:
     return 2.0 / spreading_rad**2 - 1.0
 
 
+#: Most directions per frequency of a spread sea (see :func:`directions_per_frequency`).
+DIRECTIONS_MAX = 5
+
+
+def directions_per_frequency(components: int) -> int:
+    """Directions M per frequency of a spread sea of ``components`` components: about one
+    per 10 components, 2 to :data:`DIRECTIONS_MAX` (5 from 50 components on, 2 below 30),
+    so that the sea keeps at least 10 frequencies once it has 20 components; 1 (the mean
+    direction only: one component cannot spread) for a single component."""
+    if components < 2:
+        return 1
+    return min(DIRECTIONS_MAX, max(2, components // 10))
+
+
+def _spreading_cdf(spreading_rad: float, points: int = 20001) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Half of the cos^(2s)(theta/2) spreading on its own grid: offsets ``theta`` (rad, 0 to
+    min(pi, 12 sigma)), the probability ``F`` of an offset in (0, theta) (0 to 1/2) and
+    ``C``, the integral of cos over the same part (trapezoid rule on ``points`` points)."""
+    s = spreading_exponent(spreading_rad)
+    theta = np.linspace(0.0, min(math.pi, 12.0 * spreading_rad), points)
+    pdf = np.cos(theta / 2) ** (2 * s)
+
+    def cumulative(f):
+        return np.concatenate([[0.0], np.cumsum((f[1:] + f[:-1]) / 2 * np.diff(theta))])
+
+    F, C = cumulative(pdf), cumulative(pdf * np.cos(theta))
+    return theta, F / (2 * F[-1]), C / (2 * F[-1])
+
+
+def spread_offsets(spreading_rad: float, m: int) -> np.ndarray:
+    """``m`` direction offsets (rad, ascending, symmetric about 0) that represent the
+    cos^(2s)((theta - theta0)/2) spreading of directional standard deviation
+    ``spreading_rad`` with equal energies.
+
+    The spreading is cut into ``m`` strata of equal probability; each holds one direction,
+    on its side of the mean, whose cosine is the stratum's mean cosine.  The offsets come in
+    +- pairs, so the energy-weighted mean direction is exactly the mean, and their mean
+    cosine is the spreading's, s/(s+1), so the spread sqrt(2 (1 - mean cos)) (the DNV
+    directional standard deviation, :func:`spreading_exponent`) is exactly the requested
+    one.  Odd ``m``: the middle stratum's direction is the mean itself; the pairs share
+    equally the cosine it lacks to its stratum's mean cosine (so the total still holds).
+    """
+    if m == 1 or spreading_rad <= 0:
+        return np.zeros(m)
+    theta, F, C = _spreading_cdf(spreading_rad)
+    # the strata on the positive side, as probabilities F in (0, 1/2); odd m: the middle
+    # stratum's positive half first
+    edges = (np.arange(m // 2 + 1) + (m % 2) / 2) / m
+    cos_mean = np.diff(np.interp(edges, F, C)) / np.diff(edges)
+    if m % 2:
+        c_mid = np.interp(edges[0], F, C) / edges[0]
+        cos_mean -= (1.0 - c_mid) / (m - 1)
+    half = np.arccos(np.clip(cos_mean, -1.0, 1.0))
+    return np.concatenate([-half[::-1], np.zeros(m % 2), half])
+
+
 def synthesize(
     hs: float,
     tp: float,
@@ -68,11 +124,17 @@ def synthesize(
 ) -> np.ndarray:
     """Seeded random-phase synthesis of a JONSWAP sea (``gamma = 1``: Pierson-Moskowitz).
 
-    Frequencies: one per equal bin of ``BAND`` x peak frequency, drawn uniformly inside its
-    bin (no repetition period); amplitudes ``a_i = sqrt(2 S(w_i) dw)``, rescaled so that
-    ``sum a_i^2 / 2 = hs^2 / 16`` exactly (4 sqrt(m0) = hs); phases uniform; directions drawn
-    from the cos-2s spreading about ``direction_rad`` (``spreading_rad = 0``: long-crested).
-    The same arguments give the same sea.
+    Long-crested (``spreading_rad = 0``): ``components`` frequencies, one per equal bin of
+    ``BAND`` x peak frequency, drawn uniformly inside its bin (no repetition period), all
+    travelling toward ``direction_rad``.  Spread (cos-2s about ``direction_rad``): the
+    ``components`` split into ``n_f = components // M`` frequencies (bins as above) x
+    ``M`` = :func:`directions_per_frequency` directions, the ``components - n_f M`` left
+    over adding one direction each to the most energetic frequencies; the directions of a
+    frequency are :func:`spread_offsets`, so every frequency's energy-weighted mean
+    direction and directional spread are the requested ones.  Amplitudes: per frequency
+    ``a = sqrt(2 S(w) dw)``, rescaled so that ``sum a^2 / 2 = hs^2 / 16`` exactly (4 sqrt(m0)
+    = hs), shared equally by its directions (``a / sqrt(m)`` each); phases uniform and
+    independent per component.  The same arguments give the same sea.
 
     Returns
     -------
@@ -82,19 +144,21 @@ def synthesize(
     if not 1 <= components <= n_max:
         raise ValueError(f"components must be 1..{n_max}, got {components}")
     rng = np.random.default_rng(seed)
+    m = directions_per_frequency(components) if spreading_rad > 0 else 1
+    n_f = components // m
     wp = 2 * math.pi / tp
     lo, hi = BAND[0] * wp, BAND[1] * wp
-    dw = (hi - lo) / components
-    w = lo + (np.arange(components) + rng.uniform(size=components)) * dw
+    dw = (hi - lo) / n_f
+    w = lo + (np.arange(n_f) + rng.uniform(size=n_f)) * dw
     a = np.sqrt(2 * jonswap(w, hs, tp, gamma) * dw)
     a *= (hs / 4.0) / math.sqrt(np.sum(a**2) / 2)
     phase = rng.uniform(0.0, 2 * math.pi, components)
-    if spreading_rad > 0:
-        s = spreading_exponent(spreading_rad)
-        grid = np.linspace(-math.pi, math.pi, 4001)
-        cdf = np.cumsum(np.cos(grid / 2) ** (2 * s))
-        cdf /= cdf[-1]
-        dirs = direction_rad + np.interp(rng.uniform(size=components), cdf, grid)
+    if m > 1:
+        counts = np.full(n_f, m)
+        counts[np.argsort(-a, kind="stable")[: components - n_f * m]] += 1
+        offsets = {c: spread_offsets(spreading_rad, int(c)) for c in set(counts.tolist())}
+        dirs = direction_rad + np.concatenate([offsets[c] for c in counts])
+        a, w = np.repeat(a / np.sqrt(counts), counts), np.repeat(w, counts)
     else:
         dirs = np.full(components, direction_rad)
     out = np.zeros((len(SEA_FIELDS), n_max))
@@ -131,3 +195,52 @@ def stokes_drift(sea: np.ndarray) -> tuple[float, float]:
     a, w, k, b, _ = sea
     s = w * k * a**2
     return float(np.sum(s * np.cos(b))), float(np.sum(s * np.sin(b)))
+
+
+#: Quadrature of :func:`spectral_stokes_drift`: Gauss-Legendre nodes per panel and the panel
+#: edges as multiples of the peak frequency (geometric, split at the peak); beyond the last
+#: edge the w^-2 tail of w^3 S(w) is integrated analytically.
+_STOKES_NODES = 32
+_STOKES_EDGES = np.concatenate([np.geomspace(0.2, 1.0, 9), np.geomspace(1.0, 20.0, 25)[1:]])
+
+
+def spectral_moment_3(hs: float, tp: float, gamma: float) -> float:
+    """Third spectral moment m3 = int_0^inf w^3 S(w) dw (m^2 rad^3/s^3) of the JONSWAP
+    spectrum :func:`jonswap` (``gamma = 1``: Pierson-Moskowitz).
+
+    Gauss-Legendre quadrature over 0.2..20 x the peak frequency (below 0.2 w_p the spectrum
+    is below exp(-780) of its peak); beyond 20 w_p, S = (5/16) hs^2 w_p^4 w^-5 to within
+    1e-5 (the peak enhancement is 1 there), so the tail is w_e^4 S(w_e) at the edge w_e.
+    Relative error below 1e-6 for gamma 1..10 (tests/test_sea.py: against the closed form
+    (5/16) hs^2 w_p^3 Gamma(5/4) 1.25^(-1/4) for gamma = 1 and an adaptive quadrature).
+    """
+    wp = 2 * math.pi / tp
+    x, wt = np.polynomial.legendre.leggauss(_STOKES_NODES)
+    lo, hi = wp * _STOKES_EDGES[:-1, None], wp * _STOKES_EDGES[1:, None]
+    w = ((hi - lo) * x + hi + lo) / 2
+    body = float(np.sum((hi - lo) / 2 * wt * w**3 * jonswap(w, hs, tp, gamma)))
+    edge = wp * _STOKES_EDGES[-1]
+    return body + edge**4 * float(jonswap(edge, hs, tp, gamma))
+
+
+def spreading_mean_cosine(spreading_rad: float) -> float:
+    """Mean of cos(theta - theta0) over the cos^(2s)((theta - theta0)/2) spreading of
+    directional standard deviation ``spreading_rad``: s / (s + 1) (1 when long-crested)."""
+    if spreading_rad <= 0:
+        return 1.0
+    s = spreading_exponent(spreading_rad)
+    return s / (s + 1.0)
+
+
+def spectral_stokes_drift(
+    hs: float, tp: float, gamma: float, direction_rad: float, spreading_rad: float
+) -> tuple[float, float]:
+    """Surface Stokes drift (north, east; m/s) of the requested directional sea, deep water:
+    (2/g) m3 (:func:`spectral_moment_3`) times the spreading's mean cosine
+    (:func:`spreading_mean_cosine`), along ``direction_rad``.
+
+    Unlike :func:`stokes_drift` of the synthesised components, which hold only ``BAND``
+    (0.5..3 x the peak frequency), this covers the whole spectrum: the band misses a third of
+    the drift (its high-frequency tail carries w^3 S ~ w^-2)."""
+    u = 2.0 / GRAVITY * spectral_moment_3(hs, tp, gamma) * spreading_mean_cosine(spreading_rad)
+    return u * math.cos(direction_rad), u * math.sin(direction_rad)

@@ -99,7 +99,13 @@ def make_env(P: ModelParams, waves: Any = None, current: Any = None, wind: Any =
         env[ENV_IX["wave_number_radpm"]] = om**2 / GRAVITY
         env[ENV_IX["wave_freq_rads"]] = om
         env[ENV_IX["wave_dir_rad"]] = beta
-        env[ENV_IX["stokes_north_mps"]], env[ENV_IX["stokes_east_mps"]] = sea.stokes_drift(comp)
+        if is_irregular(waves):  # the whole requested spectrum (the components hold only sea.BAND)
+            gamma = 1.0 if waves.spectrum == "pierson-moskowitz" else waves.gamma
+            hs, tp, spread = waves.significant_height_m, waves.peak_period_s, waves.spreading_rad
+            drift = sea.spectral_stokes_drift(hs, tp, gamma, waves.direction_rad, spread)
+        else:
+            drift = sea.stokes_drift(comp)  # a^2 w k along the wave
+        env[ENV_IX["stokes_north_mps"]], env[ENV_IX["stokes_east_mps"]] = drift
     if current is not None:
         env[ENV_IX["current_speed_mps"]] = current.speed_mps
         env[ENV_IX["current_dir_rad"]] = current.direction_rad
