@@ -95,8 +95,8 @@ def spread_offsets(spreading_rad: float, m: int) -> np.ndarray:
     +- pairs, so the energy-weighted mean direction is exactly the mean, and their mean
     cosine is the spreading's, s/(s+1), so the spread sqrt(2 (1 - mean cos)) (the DNV
     directional standard deviation, :func:`spreading_exponent`) is exactly the requested
-    one.  Odd ``m``: the middle stratum's direction is the mean itself; the pairs share
-    equally the cosine it lacks to its stratum's mean cosine (so the total still holds).
+    one.  Odd ``m``: the middle stratum's direction is the mean itself (cosine 1, above its
+    stratum's mean cosine); the pairs give up that excess equally, so the total still holds.
     """
     if m == 1 or spreading_rad <= 0:
         return np.zeros(m)
