@@ -114,7 +114,10 @@ def study_envs(study: Study, design: ModelParams | None = None) -> tuple[np.ndar
 def study_plant(study: Study) -> Plant:
     """The wave-resolved plant of a study: the regular-wave plant, or the irregular-sea plant
     (compiled for :func:`~wdr_control.model.sea.plant_size` components, zero-padded) with its
-    sea input set."""
+    sea input set.  A study whose ``plant_variant`` is ``"averaged"`` runs on the wave-averaged
+    model instead (an irregular sea enters as its equivalent regular wave of ``make_env``)."""
+    if study.plant_variant == "averaged":
+        return Plant.get(study.plant_model, "averaged", study.dt_s)
     if not is_irregular(study.waves):
         return Plant.get(study.plant_model, "resolved", study.dt_s)
     n = plant_size(study.waves.components)

@@ -217,10 +217,17 @@ class Study:
     plant_model: ModelParams | None = None
     criteria: Criteria = Criteria()
     wind: Wind | None = None
+    #: the plant's model variant: ``"resolved"`` (every study file: the wave-resolved plant) or
+    #: ``"averaged"`` (the wave-averaged design model as the plant, regular-wave equivalent of the
+    #: sea; set in code only, ``dataclasses.replace(study, plant_variant="averaged")``, to compare
+    #: the design model with the plant: :mod:`wdr_control.physics_checks`)
+    plant_variant: str = "resolved"
 
     def __post_init__(self):
         if self.plant_model is None:
             object.__setattr__(self, "plant_model", self.model)
+        if self.plant_variant not in ("resolved", "averaged"):
+            raise ValueError(f"plant_variant must be 'resolved' or 'averaged', got {self.plant_variant!r}")
 
 
 def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
