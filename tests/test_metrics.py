@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from wdr_control.metrics import float_lag_s, heading_metrics, rudder_metrics
 
@@ -91,3 +92,38 @@ def test_a_turn_the_long_way_round_is_no_overshoot_but_passing_the_set_point_is(
     assert abs(heading_metrics(t, past, sp)["overshoot_deg"] - 4.0) < 1e-6
     big = np.where(t < 150.0, np.minimum(200.0, 2.0 * t), 90.0)  # 110 deg past, then back
     assert abs(heading_metrics(t, big, sp)["overshoot_deg"] - 110.0) < 1e-6
+
+
+def _open_loop_result(tension_n):
+    from wdr_control.simulation import SimResult
+
+    t = np.arange(len(tension_n)) * 0.1
+    cols = {"t_s": t, "psi_float_deg": 0 * t, "psi_glider_deg": 0 * t, "setpoint_deg": np.nan * t}
+    cols.update(rudder_deg=0 * t, tension_n=np.asarray(tension_n, float))
+    return SimResult(controller="open", target=None, columns=cols, solver=None, wall_s=0.0, samples=len(t))
+
+
+def test_result_metrics_report_the_umbilical_minimum_tension_and_slack_fraction():
+    from wdr_control.metrics import SLACK_TENSION_N, result_metrics
+
+    m = result_metrics(_open_loop_result([50.0, SLACK_TENSION_N / 2, 0.0, -12.5, 30.0]))
+    assert m["min_tension_n"] == -12.5
+    assert m["slack_fraction"] == pytest.approx(0.6)  # a vanishing tension is slack too
+    assert len(m["warnings"]) == 1 and "slack 60.0 %" in m["warnings"][0]
+    taut = result_metrics(_open_loop_result([50.0, 2 * SLACK_TENSION_N, 30.0]))
+    assert taut["min_tension_n"] == 2 * SLACK_TENSION_N and taut["slack_fraction"] == 0.0
+    assert taut["warnings"] == []
+
+
+def test_umbilical_figures_are_the_last_runs_csv_columns():
+    from wdr_control.settings.sweep_file import find_sweep, load_sweep
+    from wdr_control.sweep.run import columns
+    from wdr_control.sweep.worker import METRIC_COLUMNS, UMBILICAL_COLUMNS, flatten
+
+    cols = columns(load_sweep(find_sweep("robustness")))
+    assert cols[-2:] == ["min_tension_n", "slack_fraction"] == list(UMBILICAL_COLUMNS)
+    assert cols.index("worker") == len(cols) - 3  # every earlier column where it was
+    row = flatten({"min_tension_n": -3.5, "slack_fraction": 0.25, "wall_s": 1.0})
+    assert row["min_tension_n"] == -3.5 and row["slack_fraction"] == 0.25 and row["wall_s"] == 1.0
+    assert set(row) == set(METRIC_COLUMNS) | set(UMBILICAL_COLUMNS)
+    assert flatten({"diverged": True})["min_tension_n"] is None  # a diverged run: an empty cell

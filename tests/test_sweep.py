@@ -100,6 +100,9 @@ def test_runs_csv_summary_and_columns(reference):
     # a worker compiles nothing new after its first scenario (sea state and plant scale are runtime inputs)
     raw = sorted(read_runs(reference / "runs.csv"), key=lambda r: r["scenario"])
     assert all(not r["builds"] for r in raw if r["scenario"] > 0), [r["builds"] for r in raw]
+    # the umbilical's figures, the last columns
+    assert header[-2:] == ["min_tension_n", "slack_fraction"]
+    assert all(isinstance(r["min_tension_n"], float) and 0.0 <= r["slack_fraction"] <= 1.0 for r in raw)
 
 
 @pytest.mark.slow

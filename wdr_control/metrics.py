@@ -243,6 +243,7 @@ def result_metrics(res) -> dict:
     out["sensor_faults"] = dict(getattr(res, "sensor_faults", {}) or {})
     out["sensor_fault_fraction"] = sensor_fault_fraction(res)
     out["slack_fraction"] = slack_fraction(c["tension_n"]) if "tension_n" in c else None
+    out["min_tension_n"] = min_tension(c["tension_n"]) if "tension_n" in c else None
     out["warnings"] = run_warnings(res)
     out["failed"] = run_failed(res)
     if res.messages:
@@ -266,10 +267,24 @@ def failed_sensors(res) -> list[str]:
     return failed_channels(channels, res.samples, getattr(res, "max_failure_fraction", 0.01))
 
 
+#: An umbilical tension (N) at or below this counts as slack (:func:`slack_fraction`): a link
+#: that can go slack may carry a vanishing rather than an exactly zero tension when it is.
+SLACK_TENSION_N = 1e-6
+
+
 def slack_fraction(tension_n) -> float:
-    """Fraction of the recorded samples with a non-positive umbilical tension (slack)."""
+    """Fraction of the recorded samples in which the umbilical is slack: tension (N) at most
+    :data:`SLACK_TENSION_N`."""
     t = np.asarray(tension_n, float)
-    return float(np.mean(t <= 0.0)) if len(t) else 0.0
+    return float(np.mean(t <= SLACK_TENSION_N)) if len(t) else 0.0
+
+
+def min_tension(tension_n) -> float | None:
+    """Smallest recorded umbilical tension (N; negative: the rigid umbilical in compression),
+    None for an empty or all-NaN series."""
+    t = np.asarray(tension_n, float)
+    t = t[np.isfinite(t)]
+    return float(np.min(t)) if len(t) else None
 
 
 def run_warnings(res) -> list[str]:
@@ -280,8 +295,8 @@ def run_warnings(res) -> list[str]:
         frac = slack_fraction(res.columns["tension_n"])
         if frac > 0:
             out.append(
-                f"umbilical slack {100 * frac:.1f} % of the time (tension <= 0): outside the model's "
-                "taut-umbilical range (docs/model.md)"
+                f"umbilical slack {100 * frac:.1f} % of the time (tension <= {SLACK_TENSION_N:g} N): outside the "
+                "model's taut-umbilical range (docs/model.md)"
             )
     out.extend(getattr(res, "plant_warnings", []))
     if res.faults:

@@ -31,7 +31,7 @@ from ..settings import load_study
 from ..settings.sweep_file import SweepSpec
 from .engines import ENGINES, default_workers, max_workers, run_dask, run_inline, run_local
 from .scenarios import base_document, case_document, scenario_values
-from .worker import CRITERIA_COLUMNS, MACHINE_COLUMNS, METRIC_COLUMNS, REACH_COLUMNS
+from .worker import CRITERIA_COLUMNS, MACHINE_COLUMNS, METRIC_COLUMNS, REACH_COLUMNS, UMBILICAL_COLUMNS
 
 #: test hook: stop (as if by Ctrl-C) after this many scenarios were written
 STOP_AFTER_ENV = "WDR_CONTROL_SWEEP_STOP_AFTER"
@@ -48,7 +48,7 @@ class WorkerLostError(WdrControlError):
 def columns(spec: SweepSpec) -> list[str]:
     """The ``runs.csv`` header."""
     cols = ["scenario", "controller", *[v.key for v in spec.vary], *METRIC_COLUMNS, *CRITERIA_COLUMNS]
-    cols += ["pass", "lost_control", *REACH_COLUMNS, "error", "study", "builds", "worker"]
+    cols += ["pass", "lost_control", *REACH_COLUMNS, "error", "study", "builds", "worker", *UMBILICAL_COLUMNS]
     return cols
 
 

@@ -36,6 +36,9 @@ METRIC_COLUMNS = (
     + tuple(f"solver.{m}" for m in SOLVER_STATS)
     + ("sensor_faults", "wall_s")
 )
+#: the umbilical's figures of the metrics.json entry (``min_tension_n``, ``slack_fraction``): one
+#: column each, at the end of ``runs.csv`` (after every other column, so none moves)
+UMBILICAL_COLUMNS = ("min_tension_n", "slack_fraction")
 #: columns that measure the machine, not the controller (left out when results are compared)
 TIMING_COLUMNS = ("wall_s",) + tuple(f"solver.{f.name}" for f in _STATS if f.machine)
 CRITERIA_COLUMNS = tuple(f"ok.{c}" for c in Criteria.NAMES)
@@ -54,9 +57,10 @@ REACH_COLUMNS = (
 
 
 def flatten(entry: dict) -> dict[str, Any]:
-    """A metrics.json controller entry as ``{column: scalar}`` (:data:`METRIC_COLUMNS`)."""
+    """A metrics.json controller entry as ``{column: scalar}`` (:data:`METRIC_COLUMNS` and
+    :data:`UMBILICAL_COLUMNS`)."""
     row: dict[str, Any] = {}
-    for col in METRIC_COLUMNS:
+    for col in METRIC_COLUMNS + UMBILICAL_COLUMNS:
         head, _, tail = col.partition(".")
         v = entry.get(head)
         if tail:
