@@ -371,7 +371,7 @@ config = "nmpc"
 
 def _one_ratio_model(tmp_path) -> str:
     """The shipped model with the single following-sea orbital ratio (0.59) instead of its
-    table: a design model that runs ~20 % too fast against short waves (docs/model.md).
+    table: a design model that runs ~20 % too fast against short waves (measured in docs/experiments/).
     Writes it beside the study; returns its file name."""
     from wdr_control.settings import shipped_file
 
@@ -425,7 +425,7 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
 
     The controllers are designed on a model that is wrong about this sea: the shipped one with
     the single following-sea orbital ratio (0.59) instead of its table, so its prediction
-    runs ~20 % too fast against the waves (docs/model.md).  With the shipped model the
+    runs ~20 % too fast against the waves (docs/experiments/).  With the shipped model the
     regular roll-out check already sees the stall here and takes the long way round at once."""
     st, ruled = _run_ruled(tmp_path, **HELD_OUT["other-way-55"], design=_one_ratio_model(tmp_path))
     m = _kept_by_the_rule(st, ruled, "turn_switches")

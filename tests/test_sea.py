@@ -177,7 +177,7 @@ def test_irregular_run_reproduces_and_records_the_elevation(tmp_path):
     for k in r1.columns:
         assert np.array_equal(r1.columns[k], r2.columns[k], equal_nan=True), k
     eta = r1.columns["wave_elevation_m"]
-    assert abs(4 * np.std(eta) - 0.3) / 0.3 < 0.15  # 300 s; the 1800 s figure is in docs/model.md
+    assert abs(4 * np.std(eta) - 0.3) / 0.3 < 0.15  # 300 s; 1800 s: docs/experiments/
 
 
 def test_taut_in_the_paper_sea_slack_and_warned_at_045_m(tmp_path):
