@@ -10,8 +10,6 @@ import pytest
 
 from wdr_control import physics_checks as pc
 from wdr_control.metrics import SLACK_TENSION_N
-from wdr_control.model.sea import BAND, synthesize
-from wdr_control.model.sea import stokes_drift as component_stokes_drift
 from wdr_control.simulation import study_plant
 
 
@@ -55,9 +53,11 @@ def test_plant_variant_selects_the_averaged_model_and_is_checked():
 def test_without_thrust_gives_no_thrust_and_keeps_the_rest():
     P = pc.make_study(None, duration_s=10.0).plant_model
     Q = pc.without_thrust(P)
-    assert replace(Q, thrust_table=P.thrust_table) == P
-    c = pc.run(pc.make_study(pc.regular_waves(0.2, 8.0), duration_s=30.0, plant=Q)).columns
-    assert np.max(np.abs(c["thrust_n"])) == 0.0
+    assert replace(Q, thrust_table=P.thrust_table, foil_area=P.foil_area) == P
+    for closure in ("table", "foils"):  # zero under either thrust closure
+        plant = replace(Q, thrust_closure=closure)
+        c = pc.run(pc.make_study(pc.regular_waves(0.2, 8.0), duration_s=30.0, plant=plant)).columns
+        assert np.max(np.abs(c["thrust_n"])) == 0.0
 
 
 def test_drift_velocity_is_the_slope_not_the_oscillation():
@@ -81,21 +81,6 @@ def test_masks():
     assert pc.tail_mask(t, 5.0).sum() == 51 and t[pc.tail_mask(t, 5.0)][0] == pytest.approx(5.0)
     m = pc.window_mask(t, 2.0, 3.0)
     assert m.sum() == 11 and t[m][0] == pytest.approx(2.0) and t[m][-1] == pytest.approx(3.0)
-
-
-def test_spectral_stokes_drift_of_pierson_moskowitz_in_closed_form():
-    # gamma = 1: integral of w^3 S = 5/16 Hs^2 wp^3 Gamma(5/4) 1.25^(-1/4) (substitute y = 1/w)
-    hs, tp = 0.3, 3.0
-    wp = 2 * math.pi / tp
-    exact = 2 / 9.81 * 5 / 16 * hs**2 * wp**3 * math.gamma(1.25) * 1.25**-0.25
-    assert pc.spectral_stokes_drift(hs, tp, gamma=1.0) == pytest.approx(exact, rel=1e-4)
-
-
-def test_spectral_stokes_drift_over_the_band_is_what_a_synthesised_sea_carries():
-    band = pc.spectral_stokes_drift(0.2, 2.3, 3.3, BAND)
-    full = pc.spectral_stokes_drift(0.2, 2.3, 3.3)
-    synth = component_stokes_drift(synthesize(0.2, 2.3, 3.3, 0.0, 0.0, 100, 1, 100))[0]
-    assert band < full and synth == pytest.approx(band, rel=0.05)
 
 
 def test_speed_vs_height_rows_and_criterion():

@@ -30,9 +30,8 @@ import numpy as np
 
 from .errors import TrimError
 from .metrics import min_tension, slack_fraction
-from .model import ModelParams
-from .model.sea import BAND as SYNTHESIS_BAND
-from .model.sea import GRAVITY, jonswap
+from .model import ModelParams, sea
+from .model.wdr import make_sea, peak_enhancement
 from .settings.locate import shipped_file
 from .settings.study import Study, study_from_data
 from .simulation import SimResult, simulate, study_envs
@@ -138,14 +137,13 @@ def run(study: Study) -> SimResult:
 
 
 def without_thrust(P: ModelParams) -> ModelParams:
-    """A copy of the vehicle whose foil thrust is zero (for the drift check).
-
-    Today's closure (``hydrodynamics.foil_thrust``) scales the thrust with the Table 2 table
-    (``thrust_table``), so a table of zeros gives T = 0 at every sea state and speed.  This is
-    the one place to change when the thrust closure changes; :func:`drift_without_thrust`
-    reports the largest recorded |thrust| so that a closure this does not switch off shows.
+    """A copy of the vehicle whose thrust is zero (for the drift check), under either closure:
+    the table closure (``hydrodynamics.foil_thrust``) scales with the Table 2 values, the foil
+    closure (``foils.foil_forces``) with the foil area, so both are set to zero.  This is the
+    one place to change when a thrust closure is added; :func:`drift_without_thrust` reports
+    the largest recorded |thrust| so that a closure this does not switch off shows.
     """
-    return replace(P, thrust_table=tuple(tuple(0.0 for _ in row) for row in P.thrust_table))
+    return replace(P, thrust_table=tuple(tuple(0.0 for _ in row) for row in P.thrust_table), foil_area=0.0)
 
 
 # -- reading a run ---------------------------------------------------------------------------
@@ -282,29 +280,6 @@ def thrust_head_vs_following(
 # -- 4: drift without thrust -------------------------------------------------------------------
 
 
-def spectral_stokes_drift(
-    hs_m: float, tp_s: float, gamma: float = 3.3, band: tuple[float, float] | None = None
-) -> float:
-    """Surface Stokes drift (m/s) of a long-crested deep-water JONSWAP sea:
-    u_s = (2 / g) * integral of omega^3 S(omega) d omega (the continuous form of the
-    components' sum of omega k a^2, with a^2 = 2 S d omega and k = omega^2 / g).
-
-    ``band = (lo, hi)``: the integral over lo..hi peak frequencies (the synthesis band
-    :data:`~wdr_control.model.sea.BAND` gives what a synthesised sea can carry).  None: the
-    whole spectrum, numerically from 0.2 to 40 peak frequencies plus the omega^-5 tail beyond
-    in closed form (S -> (1 - 0.287 ln gamma) 5/16 Hs^2 omega_p^4 omega^-5); the omega^3
-    weight makes the high-frequency tail matter (Hs 0.2 m, Tp 2.3 s: 0.0217 m/s to 3 omega_p,
-    0.0262 to 5, 0.0330 in all)."""
-    wp = 2 * math.pi / tp_s
-    lo, hi = (0.2, 40.0) if band is None else band
-    w = np.geomspace(lo * wp, hi * wp, 200001)
-    f = w**3 * jonswap(w, hs_m, tp_s, gamma)
-    integral = float(np.sum((f[1:] + f[:-1]) * np.diff(w)) / 2)
-    if band is None:
-        integral += (1 - 0.287 * math.log(gamma)) * 5.0 / 16.0 * hs_m**2 * wp**4 / (hi * wp)
-    return 2.0 / GRAVITY * integral
-
-
 def drift_without_thrust(
     duration_s: float = DRIFT_DURATION_S,
     vehicle: str | Path | None = None,
@@ -317,9 +292,10 @@ def drift_without_thrust(
     (:func:`drift_velocity`), against the surface Stokes drift of the environment vector
     (``stokes_north_mps``, ``stokes_east_mps`` of ``make_env``, projected on the wave
     direction) and, for a JONSWAP sea, against the spectrum's full integral
-    (:func:`spectral_stokes_drift`; ``stokes_band_mps``: the integral over the synthesis band
-    alone).  ``seas``: (label, ``[waves]`` table) pairs, default a regular wave H 0.2 m,
-    lambda 8 m and a long-crested JONSWAP sea Hs 0.2 m, Tp 2.3 s.  Criterion:
+    (:func:`~wdr_control.model.sea.spectral_stokes_drift`; ``stokes_band_mps``: the sum over
+    the synthesised components, which hold only the synthesis band).  ``seas``: (label,
+    ``[waves]`` table) pairs, default a regular wave H 0.2 m, lambda 8 m and a long-crested
+    JONSWAP sea Hs 0.2 m, Tp 2.3 s.  Criterion:
     |drift / Stokes drift (environment) - 1| <= 0.05 in every sea (``value`` = the largest
     deviation).
 
@@ -351,8 +327,11 @@ def drift_without_thrust(
         spectral = band = None
         w = study.waves
         if w.spectrum != "regular":
-            spectral = spectral_stokes_drift(w.significant_height_m, w.peak_period_s, w.gamma)
-            band = spectral_stokes_drift(w.significant_height_m, w.peak_period_s, w.gamma, SYNTHESIS_BAND)
+            hs, tp, gamma = w.significant_height_m, w.peak_period_s, peak_enhancement(w)
+            n, e = sea.spectral_stokes_drift(hs, tp, gamma, beta, w.spreading_rad)
+            spectral = n * math.cos(beta) + e * math.sin(beta)
+            n, e = sea.stokes_drift(make_sea(w))  # what the synthesised components carry
+            band = n * math.cos(beta) + e * math.sin(beta)
         rows.append(
             {
                 "sea": label,

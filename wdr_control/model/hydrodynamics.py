@@ -73,16 +73,17 @@ def wind_forces(P: ModelParams, wind_rel, r_F):
     return X, Y, -P.windage_aft * Y
 
 
-def glider_forces(P: ModelParams, vel_r, r_G, acc):
+def glider_forces(P: ModelParams, vel_r, r_G, acc, heave_quadratic):
     """Glider X^G, Y^G, Z^G, N^G about the hinge (hydrodynamic centre on the hinge, Eq. 48),
-    with heave added mass 2.1 m_G, quadratic heave drag of the foil rack and the Munk
-    moment of sideslip N = -c u_r v_r (turns the glider away from the flow)."""
+    with heave added mass 2.1 m_G, quadratic heave drag ``heave_quadratic`` (N s^2/m^2: of
+    the foil rack under the table closure, of the frame alone when the foils are modelled)
+    and the Munk moment of sideslip N = -c u_r v_r (turns the glider away from the flow)."""
     h: BodyHydro = P.glider_hydro
     a_h = P.added_horizontal * P.m_G
     a_v = P.added_vertical * P.m_G
     X = _damp(h.surge_linear, h.surge_quadratic, vel_r[0]) - a_h * acc[0]
     Y = _damp(h.sway_linear, h.sway_quadratic, vel_r[1]) - a_h * acc[1]
-    Z = _damp(h.heave_linear, h.heave_quadratic, vel_r[2]) - a_v * acc[2]
+    Z = _damp(h.heave_linear, heave_quadratic, vel_r[2]) - a_v * acc[2]
     N = -h.yaw_linear * r_G - h.yaw_quadratic * ca.fabs(r_G) * r_G - h.sideslip_moment * vel_r[0] * vel_r[1]
     return ca.vertcat(X, Y, Z), N
 

@@ -16,7 +16,7 @@ Variants: ``"resolved"`` (float heave from a regular Airy wave, Sec. 4) and ``"a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
@@ -50,20 +50,23 @@ GRAVITY = sea.GRAVITY
 def make_sea(waves: Any) -> np.ndarray:
     """The components (:data:`~wdr_control.model.sea.SEA_FIELDS` x n) of a study's sea:
     one for a regular wave, ``waves.components`` for a spectrum (seeded synthesis)."""
-    spectrum = getattr(waves, "spectrum", "regular")
-    if spectrum == "regular":
+    if getattr(waves, "spectrum", "regular") == "regular":
         return sea.regular(waves.height_m, waves.length_m, waves.direction_rad)
-    gamma = 1.0 if spectrum == "pierson-moskowitz" else waves.gamma
     return sea.synthesize(
         waves.significant_height_m,
         waves.peak_period_s,
-        gamma,
+        peak_enhancement(waves),
         waves.direction_rad,
         waves.spreading_rad,
         waves.components,
         waves.seed,
         n_max=waves.components,
     )
+
+
+def peak_enhancement(waves: Any) -> float:
+    """The JONSWAP peak enhancement of a study's spectrum (Pierson-Moskowitz: 1)."""
+    return 1.0 if waves.spectrum == "pierson-moskowitz" else waves.gamma
 
 
 def is_irregular(waves: Any) -> bool:
@@ -105,9 +108,8 @@ def make_env(P: ModelParams, waves: Any = None, current: Any = None, wind: Any =
         env[ENV_IX["wave_freq_rads"]] = om
         env[ENV_IX["wave_dir_rad"]] = beta
         if is_irregular(waves):  # the whole requested spectrum (the components hold only sea.BAND)
-            gamma = 1.0 if waves.spectrum == "pierson-moskowitz" else waves.gamma
             hs, tp, spread = waves.significant_height_m, waves.peak_period_s, waves.spreading_rad
-            drift = sea.spectral_stokes_drift(hs, tp, gamma, waves.direction_rad, spread)
+            drift = sea.spectral_stokes_drift(hs, tp, peak_enhancement(waves), waves.direction_rad, spread)
         else:
             drift = sea.stokes_drift(comp)  # a^2 w k along the wave
         env[ENV_IX["stokes_north_mps"]], env[ENV_IX["stokes_east_mps"]] = drift
@@ -258,10 +260,6 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     v_orb_clr = 0
     # deep-water decay of the orbital flow at the glider's depth L cos(phi) cos(theta)
     decay = ca.exp(-k_w * P.L * ca.cos(phi) * ca.cos(theta))
-    # wave-averaged foil inflow: amplitude of the glider's heave relative to the water, per
-    # component (the float's heave at encounter minus the orbital heave at the glider's depth),
-    # as one sinusoid of the same mean square (taut umbilical)
-    W_rel = ca.sqrt(ca.sum1(ca.vec((a_w * (chi_dot + om_w * decay)) ** 2)) + 1e-12)
     # averaged variant: squared amplitude of the surge flow relative to the float that the
     # orbital velocity causes (the mean effect on the float's relative-velocity drag of the
     # Eq. (16) text; closure in docs/model.md, the sea as the heading controller sees it): the
@@ -320,11 +318,9 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     X_a, Y_a, N_a = wind_forces(P, wind_rel, r_F)
     X_F, Y_F = X_f + X_a, Y_f + Y_a
     N_F = N_f + N_a - P.added_yaw * P.Iz_F * drF
-    if P.thrust_closure == "foils":  # the foils' heave force is modelled: the rest of the glider's heave drag
-        P_g = replace(P, glider_hydro=replace(P.glider_hydro, heave_quadratic=P.foil_body_heave_quadratic))
-    else:
-        P_g = P
-    F_g, N_g = glider_forces(P_g, vGr, r_G, aG)
+    # with the foils modelled, the glider's own heave drag is that of its frame alone
+    heave_qd = P.foil_body_heave_quadratic if P.thrust_closure == "foils" else P.glider_hydro.heave_quadratic
+    F_g, N_g = glider_forces(P, vGr, r_G, aG, heave_qd)
     N_g = N_g - P.added_yaw * P.Iz_G * drG
     X_r, Y_r, N_r = rudder_forces(P, delta, vGr, r_G)  # Eq. (45)
     if P.thrust_closure == "foils":  # thrust and heave force of the foils (foils.py)
@@ -332,6 +328,10 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
             T, Z_foil = foil_forces(P, vGr[0], vGr[2])
             F_g = F_g + ca.vertcat(0, 0, Z_foil)
         else:  # the cycle mean of the thrust; the heave force averages out (odd in w_r)
+            # inflow amplitude: the glider's heave relative to the water per component (the
+            # float's heave at encounter minus the orbital heave at the glider's depth), as one
+            # sinusoid of the same mean square (taut umbilical)
+            W_rel = ca.sqrt(ca.sum1(ca.vec((a_w * (chi_dot + om_w * decay)) ** 2)) + 1e-12)
             T = mean_foil_thrust(P, vGr[0], W_rel, P.foil_phase_points)
     else:
         T = foil_thrust(P, V2, A2, vGr[0])
