@@ -55,7 +55,7 @@ def scenarios(tmp: Path) -> dict[str, tuple[str, str]]:
         "reversed-rudder-s13-8": (_held_out("reversed-rudder-s13-8", tmp), "progress check"),
         "beyond-horizon-s17-60": (_held_out("beyond-horizon-s17-60", tmp), "stall rules"),
         "fast-sea": (substeps.FAST, "RK4 step count (stable_substeps)"),
-        "current-at-start-s13-75": (substeps.CURRENT_AT_START, "RK4 step count (stable_substeps)"),
+        "current-at-start-s13-52": (substeps.CURRENT_AT_START, "RK4 step count (stable_substeps)"),
         "holding-s17-33": (holding.STUDY, "holding"),
     }
 

@@ -161,28 +161,30 @@ def test_in_a_fast_sea_the_prediction_stays_valid(tmp_path):
     assert _adapted(tmp_path, FAST).solver["substeps"] >= 4
 
 
+#: Seed-13 scenario 52 of the robustness sweep, on the plant with the slack umbilical and the
+#: Stokes drift counted once (the former seed-13 75 no longer loses a start-up plan there)
 CURRENT_AT_START = """
 name = "current-at-start"
 duration_s = 300.0
 [waves]
-height_m = 0.242
-length_m = 16.02
-direction_deg = 26.6
+height_m = 0.1777
+length_m = 5.336
+direction_deg = 125.45
 [current]
-speed_mps = 0.2104
-direction_deg = 142.8
+speed_mps = 0.2224
+direction_deg = 143.39
 acts_on = "both"
 [setpoint]
-heading_deg = 180.0
+heading_deg = 90.0
 [sensors]
-heading_std_deg = 0.267
-yaw_rate_std_deg_s = 0.564
-gps_velocity_std_mps = 0.0381
-seed = 637145
+heading_std_deg = 0.737
+yaw_rate_std_deg_s = 0.440
+gps_velocity_std_mps = 0.0197
+seed = 153321
 [plant.scale]
-"hydro.float.surge_quadratic_nsspmm" = 1.0875
-"rudder.lift_slope_per_rad" = 1.2817
-"vehicle.yaw_inertia_float_kgm2" = 1.1824
+"hydro.float.surge_quadratic_nsspmm" = 0.8953
+"rudder.lift_slope_per_rad" = 0.7150
+"vehicle.yaw_inertia_float_kgm2" = 1.4807
 [[controllers]]
 name = "nmpc"
 config = "nmpc"
@@ -196,14 +198,16 @@ stable_substeps = false
 @pytest.mark.slow
 @pytest.mark.compile
 def test_the_step_count_follows_the_plans(tmp_path):
-    """Seed-13 scenario 75 of the robustness sweep (inside its ranges): the sea alone needs
-    2 steps, but in the first seconds the EKF's current estimate (0.39 m/s where 0.21 m/s
-    flows) drags the predicted glider through the water and the start-up plans diverge.
-    Raised after the first such plan and lowered again once the plans allow it, the count
-    keeps the failed plans to 1; held at 2, they are more than 1 %."""
+    """Seed-13 scenario 52 of the robustness sweep (inside its ranges; 0.22 m/s current on
+    both bodies, short waves): the sea alone needs 2 steps, but at 2 s the start-up plan has
+    no valid solution (the predicted roll leaves its envelope).  The count is raised after that
+    first failed plan (to 4: the mode at the failed guess) and lowered again once the plans
+    allow it (3 at 12 s, 2 at 22 s), and the run keeps its failed plans to 1.  On this plant the
+    count held at 2 also loses only that one plan (``benchmarks/rule_ablation.py``): the test
+    checks the mechanism; the value of the raised count shows in the fast sea above."""
     adapted = _adapted(tmp_path, CURRENT_AT_START)
     text = " ".join(adapted.messages)
-    assert "RK4 steps per period of the prediction changed" in text and "(set-up 2): 3 at t = 2 s" in text
+    assert "RK4 steps per period of the prediction changed" in text and "(set-up 2): 4 at t = 2 s" in text
     assert adapted.solver["substeps"] == 2  # back to the set-up count once the plans allow it
 
 

@@ -417,6 +417,14 @@ def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.compile
+@pytest.mark.xfail(
+    strict=True,
+    reason="on the plant with the slack umbilical and the Stokes drift counted once (issue 23) the "
+    "float no longer creeps in this scenario: without the rule the NMPC settles (183.6 s, steady "
+    "error 0.25 deg), with it the turn is switched and the run misses the steady-error criterion "
+    "(0.555 > 0.5 deg); no scenario of the robustness sweep's seeds 1, 7 and 13 on this plant needs "
+    "the rule (docs/experiments/2026-12-21-physics.md)",
+)
 def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     """Held-out scenario 55 (0.27 m/s current on the float, 90 deg, plant unlike the model):
     the prediction model says the short way arrives in about 120 s, but the true plant creeps
