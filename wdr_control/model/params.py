@@ -87,6 +87,13 @@ class ModelParams:
     umbilical_damping: float = 2.0e3  # N s/m, when taut
     umbilical_thrust_tension: float = 20.0  # N, thrust passed on with tanh(F / this)
     wave_mean_time: float = 10.0  # s, low-pass of the float velocity that carries the wave-mean point
+    #: "prescribed": the float heaves with the wave (the paper); "yielding": the wave-resolved
+    #: plant lets the umbilical pull it into the wave (float_heave.py)
+    float_heave: str = "prescribed"
+    float_waterplane_area: float = 1.0  # m^2, A_wp: heave stiffness rho g A_wp
+    float_heave_added_mass: float = 200.0  # kg, a_F
+    float_heave_damping: float = 1000.0  # N s/m, c_F
+    float_reserve_buoyancy: float = 1500.0  # N, buoyancy gained when the float goes fully under
     air_density: float = 1.225  # kg/m^3
     windage_surge: float = 0.0  # m^2, C_D A of the float above water, head-on
     windage_sway: float = 0.0  # m^2, C_D A of the float above water, broadside

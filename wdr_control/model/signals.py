@@ -17,8 +17,10 @@ IX = {n: i for i, n in enumerate(STATE_NAMES)}
 #: The wave-resolved plant's extra states, after :data:`STATE_NAMES`: the umbilical's
 #: extension (m, > 0 stretched, < 0 slack) and its rate (m/s), and the low-passed horizontal
 #: velocity of the float hinge (north, east; m/s) that carries the wave-mean point at which
-#: the sea is sampled (docs/model.md, "Stokes drift once").
-AUX_NAMES = ("e_U", "de_U", "v_mean_n", "v_mean_e")
+#: the sea is sampled (docs/model.md, "Stokes drift once"); the float's heave below the wave
+#: surface (m, down positive) and its rate (m/s), zero unless the float yields
+#: (docs/model.md, "A float that yields").
+AUX_NAMES = ("e_U", "de_U", "v_mean_n", "v_mean_e", "s_F", "ds_F")
 AUX_IX = {n: len(STATE_NAMES) + i for i, n in enumerate(AUX_NAMES)}
 
 #: Environment vector (constant over a run), SI units and radians.  ``wave_*`` is the regular

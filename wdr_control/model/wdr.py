@@ -25,8 +25,8 @@ import numpy as np
 
 from ..numerics.memo import memo
 from ..numerics.rk4 import rk4
+from . import float_heave, sea
 from . import kinematics as kin
-from . import sea
 from . import sea_phasors as phasors
 from .foils import foil_forces, mean_foil_thrust
 from .forces import assemble, control, restoring
@@ -291,6 +291,14 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
         u_orb_sq = 0
     else:
         elevation, zeta_F, w_F, dw_F = 0 * t, 0 * t, 0 * t, 0 * t
+    if resolved:  # the link's tension and, if the float yields, its heave below the wave surface
+        F_link = link_tension(P, e_U, de_U)
+        if P.float_heave == "yielding":
+            s_F, ds_F = x[AUX_IX["s_F"]], x[AUX_IX["ds_F"]]
+            dds_F = float_heave.heave_acceleration(P, s_F, ds_F, F_link * ca.cos(phi) * ca.cos(theta))
+            zeta_F, w_F, dw_F = zeta_F + s_F, w_F + ds_F, dw_F + dds_F
+        else:
+            ds_F, dds_F = 0 * t, 0 * t
 
     w = kin.heave_velocity(w_F, u, v, p, q, phi, theta, dF)  # Eq. (12)
     vF_O, vG_O = kin.hinge_velocities_O(u, v, w, p, q, dF, dG)  # Eq. (6)
@@ -338,7 +346,6 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
         if resolved and P.thrust_pulse == "heave_squared":
             T = T * 2 * w_F**2 / (V2 + 1e-12)  # same mean, pulsed with the heave velocity
     if resolved:  # the thrust reaches the robot only through the taut umbilical
-        F_link = link_tension(P, e_U, de_U)
         T = T * thrust_transmission(P, F_link)
     G_ctl = ca.vertcat(T + X_r, Y_r, 0)
 
@@ -376,7 +383,7 @@ def build_model(P: ModelParams, variant: str = "resolved", n_sea: int = 0) -> WD
     if resolved:
         e_ddot = axial_acceleration(P, tension_sol, F_link)
         dv_mean = (vF_ned_h[:2] - v_mean) / P.wave_mean_time
-        xdot = ca.vertcat(xdot, de_U, e_ddot, dv_mean)
+        xdot = ca.vertcat(xdot, de_U, e_ddot, dv_mean, ds_F, dds_F)
         tension_sol, slack, w_G_rel = F_link, ca.fmax(-e_U, 0), vGr[2]
 
     vF_ned = RzF @ vF

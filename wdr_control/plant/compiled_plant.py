@@ -56,11 +56,11 @@ def augmented_next(xa, x_new, d_new, t_new, variant: str):
 def initial_augmented(P: ModelParams, x0: np.ndarray) -> np.ndarray:
     """The augmented state at rest in the rudder at 0 and t = 0 from the model state ``x0``
     (12): the umbilical stretched by the glider's weight in water (W / k), the wave-mean
-    velocity equal to the CG's horizontal velocity."""
+    velocity equal to the CG's horizontal velocity, the float on the wave surface."""
     x0 = np.asarray(x0, float)
     psi, u, v = x0[5], x0[6], x0[7]
     vn, ve = u * np.cos(psi) - v * np.sin(psi), u * np.sin(psi) + v * np.cos(psi)
-    return np.concatenate([x0[:NX], [0.0, 0.0], [P.W / P.umbilical_stiffness, 0.0, vn, ve]])
+    return np.concatenate([x0[:NX], [0.0, 0.0], [P.W / P.umbilical_stiffness, 0.0, vn, ve, 0.0, 0.0]])
 
 
 def compile_flags() -> str:

@@ -75,6 +75,10 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "umbilical.stiffness_npm": (1.0, 1e7),
     "umbilical.damping_nspm": (0.0, 1e7),
     "umbilical.thrust_tension_n": (1e-3, 1e6),
+    "float_heave.waterplane_area_m2": (1e-3, 100.0),
+    "float_heave.added_mass_kg": (0.0, 1e6),
+    "float_heave.damping_nspm": (0.0, 1e7),
+    "float_heave.reserve_buoyancy_n": (1.0, 1e7),
     "windage.air_density_kgm3": (0.01, 10.0),
     "windage.surge_area_m2": (0.0, 100.0),
     "windage.sway_area_m2": (0.0, 100.0),
@@ -282,6 +286,7 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
     th.finish()
     foils = _foils(top, closure)
     umbilical = _umbilical(top)
+    float_heave = _float_heave(top)
 
     wa = top.table("windage")
     windage = {}
@@ -315,7 +320,7 @@ def _load_model(data: dict[str, Any], path: Path) -> ModelParams:
         averaged_orbital_table=orb_table,
         thrust_H_ref=H_ref, thrust_lengths=lens, thrust_umbilicals=umbs, thrust_table=table,
         thrust_height_exponent=n_exp, thrust_u_op=u_op, thrust_speed_k=k_u, thrust_pulse=pulse, thrust_closure=closure,
-        wave_mean_time=wave_mean, **foils, **umbilical, **windage, **opts
+        wave_mean_time=wave_mean, **foils, **umbilical, **float_heave, **windage, **opts
     )
     # fmt: on
 
@@ -351,6 +356,23 @@ def _umbilical(top: TableReader) -> dict[str, Any]:
         umbilical_thrust_tension=_num(um, "umbilical", "thrust_tension_n", 20.0, unit="N"),
     )
     um.finish()
+    return out
+
+
+def _float_heave(top: TableReader) -> dict[str, Any]:
+    """``[float_heave]``: a float that yields to the umbilical in the wave-resolved plant
+    (optional; without it, or with ``model = "prescribed"``, the float heaves with the wave)."""
+    fh = top.table("float_heave")
+    if fh is None:
+        return {}
+    out = dict(
+        float_heave=fh.string("model", "prescribed", choices=("prescribed", "yielding")),
+        float_waterplane_area=_num(fh, "float_heave", "waterplane_area_m2", 1.0, unit="m^2"),
+        float_heave_added_mass=_num(fh, "float_heave", "added_mass_kg", 200.0, unit="kg"),
+        float_heave_damping=_num(fh, "float_heave", "damping_nspm", 1000.0, unit="N s/m"),
+        float_reserve_buoyancy=_num(fh, "float_heave", "reserve_buoyancy_n", 1500.0, unit="N"),
+    )
+    fh.finish()
     return out
 
 
