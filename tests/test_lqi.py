@@ -90,3 +90,56 @@ def test_lqi_uses_the_studys_preview():
         out[preview] = step_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"], res.change_times, 40.0)
     for i in (1, 2):  # the changes at 200 s and 400 s (the first is at t = 0: nothing to see ahead)
         assert out[40.0][i]["iae_deg_s"] < 0.6 * out[0.0][i]["iae_deg_s"], (i, out)
+
+
+def test_lqi_meets_the_overshoot_and_settling_bounds_on_the_default_study():
+    """The shipped LQI (anti-windup band, reference prefilter; weights not tuned on this
+    study, docs/analysis.md) on the default study: overshoot <= 5 deg, settling <= 60 s, no
+    steady error in the current."""
+    st = load_study(study_file("default"))
+    res = simulate(st, make_controller(_spec(), st))
+    c = res.columns
+    met = heading_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"])
+    assert met["overshoot_deg"] <= 5.0, met
+    assert met["settling_time_s"] is not None and met["settling_time_s"] <= 60.0, met
+    assert abs(met["steady_error_deg"]) < 0.3, met
+
+
+def test_lqi_rejects_bad_antiwindup_and_prefilter_settings():
+    st = load_study(study_file("default"))
+    for key, bad in (
+        ("integrator_band_deg", 0.0),
+        ("reference_bandwidth_rad_s", 5.0),
+        ("reference_rate_max_deg_s", -1.0),
+    ):
+        with pytest.raises(ConfigError, match=key):
+            make_controller(_spec(**{key: bad}), st)
+
+
+def _measurement(c, i):
+    """The recorded sample ``i`` of a run as a noise-free Measurement (rad, rad/s)."""
+    from wdr_control.controllers.base import Measurement
+
+    deg = np.radians
+    return Measurement(
+        float(c["t_s"][i]), deg(c["psi_float_deg"][i]), deg(c["psi_glider_deg"][i]), deg(c["r_float_deg_s"][i]),
+        deg(c["r_glider_deg_s"][i]), 0.0, 0.0, deg(c["rudder_deg"][i]), np.zeros(0), np.zeros(0),
+    )  # fmt: skip
+
+
+def test_lqi_follow_stays_bumpless_with_the_prefilter():
+    """While another controller steers (the NMPC), follow(applied) restarts the reference at
+    the vehicle's heading and sets the integral so that the law gives ``applied``: the LQI's
+    next command, taken over mid-turn, is within a degree of what was applied."""
+    st = load_study(study_file("default"))
+    res = simulate(st, make_controller(_spec(), st))
+    c = res.columns
+    ctl = make_controller(_spec(), st)
+    ctl.reset()
+    applied = np.radians(12.0)
+    for i in range(0, 200, 10):  # every 0.5 s over the first 10 s of the turn
+        ctl.step(_measurement(c, i), st.setpoint)
+        ctl.follow(_measurement(c, i), applied)
+        assert ctl._u_free - ctl.design.Kz * ctl.z == pytest.approx(applied, abs=1e-9)
+    nxt = ctl.step(_measurement(c, 200), st.setpoint)
+    assert abs(nxt - applied) < np.radians(1.0)

@@ -40,9 +40,16 @@ import numpy as np
 from ..errors import ConfigError
 from ..linear.loops import loop_margins
 from ..settings.toml_reader import TableReader
+from .antiwindup import ConditionalIntegrator
 from .base import ControlContext, Controller, Measurement, Setpoint, wrap_pi
 from .lqi_design import LQIWeights, nominal_design
+from .reference_filter import ReferenceFilter
 from .sensor_gate import SensorGate
+
+#: shipped defaults of the anti-windup band and the reference prefilter (docs/analysis.md)
+INTEGRATOR_BAND_DEG = 30.0
+REFERENCE_BANDWIDTH_RAD_S = 0.1
+REFERENCE_RATE_MAX_DEG_S = 2.0
 
 
 class LQI(Controller):
@@ -66,6 +73,10 @@ class LQI(Controller):
             meas_rate_std_rads=math.radians(r.number("meas_rate_std_deg_s", 0.3, min=1e-4, max=90.0, unit="deg/s")),
             process_std=math.radians(r.number("process_std_deg", 0.5, min=1e-4, max=90.0, unit="deg")),
         )
+        self.antiwindup = ConditionalIntegrator.from_settings(r, INTEGRATOR_BAND_DEG)
+        self.reference = ReferenceFilter.from_settings(
+            r, self.period_s, REFERENCE_BANDWIDTH_RAD_S, REFERENCE_RATE_MAX_DEG_S
+        )
         r.raw("description")
         r.finish()
         P = context.params
@@ -80,6 +91,8 @@ class LQI(Controller):
         self.rate_step = P.rudder_rate_max * self.period_s
         self.iF = self.design.states.index("psi_F")
         self.iG = self.design.states.index("psi_G")
+        self.irF = self.design.states.index("r_F")
+        self.irG = self.design.states.index("r_G")
         sp = context.setpoint
         #: how far ahead this controller uses the schedule (s): the study's preview
         self.preview_s = float(sp.preview_s) if sp is not None else 0.0
@@ -91,6 +104,8 @@ class LQI(Controller):
         big = np.nonzero(np.abs(gains) > 1e-4 * np.max(np.abs(gains), initial=0.0))[0]
         gains = gains[: big[-1] + 1] if len(big) else np.zeros(0)
         self.feedforward_gains = gains
+        if len(gains):  # the schedule is seen ahead: the preview feed-forward shapes the turn instead
+            self.reference = ReferenceFilter(0.0, self.reference.rate_max, self.period_s)
         #: the filter's measurements (in the order of ``design.C``) and the rudder feedback
         self._channels = ("psi_float", "psi_glider", "r_float", "r_glider")
         self._controlled = "psi_float" if self.target == "float" else "psi_glider"
@@ -103,17 +118,23 @@ class LQI(Controller):
         self._x_hat = None
         self._u_free = 0.0
         self._rudder = 0.0  # rad, the rudder feedback of the last sample (its last valid value)
+        self._ref = (0.0, 0.0)  # rad, rad/s: the state reference of the last sample
+        self.reference.reset()
         self.sensor_gate.reset()
 
     def _heading(self, meas: Measurement) -> float:
         return meas.psi_float if self.target == "float" else meas.psi_glider
 
-    def _unintegrated(self, x_hat: np.ndarray, ref: float) -> float:
-        """The state-feedback part of the command (rad): everything but the integral term."""
+    def _unintegrated(self, x_hat: np.ndarray, ref: float, rate: float = 0.0) -> float:
+        """The state-feedback part of the command (rad): everything but the integral term,
+        on the state relative to the reference heading ``ref`` (rad, both bodies) turning at
+        ``rate`` (rad/s, both bodies)."""
         d = self.design
         dx = x_hat.copy()
         dx[self.iF] -= ref
         dx[self.iG] -= ref
+        dx[self.irF] -= rate
+        dx[self.irG] -= rate
         return float(-(d.Kx @ dx)[0]) + d.trim.delta
 
     def feedback(self, x_named: dict[str, float], ref: float) -> float:
@@ -129,6 +150,12 @@ class LQI(Controller):
         (bumpless take-over).  The rudder feedback is the one :meth:`step` checked."""
         if self._x_hat is None:
             return
+        if self.reference.active:  # the reference restarts from the vehicle's present turn
+            psi = self._x_hat[self.iF if self.target == "float" else self.iG]
+            rate = self._x_hat[self.irF if self.target == "float" else self.irG]
+            self.reference.reset(psi, rate)
+            self._u_free += self._unintegrated(self._x_hat, psi, rate) - self._unintegrated(self._x_hat, *self._ref)
+            self._ref = (psi, rate)
         if abs(self.design.Kz) > 1e-12:
             self.z = (self._u_free - applied) / self.design.Kz
         self._predict(self._x_hat, self._rudder, applied)
@@ -155,13 +182,17 @@ class LQI(Controller):
         x_hat = self.x_pred + d.M @ (y - d.C @ self.x_pred)
         held = self._controlled in checked.invalid
         psi = x_hat[self.iF if self.target == "float" else self.iG] if held else self._heading(meas)
-        ref = psi + wrap_pi(setpoint.at(meas.t_s) - psi)
-        self._u_free = self._unintegrated(x_hat, ref) + self._feedforward(setpoint, meas.t_s, ref)
+        target = psi + wrap_pi(setpoint.at(meas.t_s) - psi)
+        if self.reference.heading is None:  # the first sample: the reference starts at the vehicle
+            self.reference.reset(psi, float(x_hat[self.irF if self.target == "float" else self.irG]))
+        ref_f, rate_f = self.reference.step(target)
+        ref = psi + wrap_pi(ref_f - psi)  # the filtered heading in the measurement's frame
+        self._ref = (ref, rate_f)
+        self._u_free = self._unintegrated(x_hat, ref, rate_f) + self._feedforward(setpoint, meas.t_s, target)
         u = self._u_free - d.Kz * self.z
         cmd = max(-self.limit, min(self.limit, u))
-        err = psi - ref
-        if not held and (cmd == u or (err > 0) == (u > 0)):  # conditional integration (held: no valid heading)
-            self.z += self.period_s * err
+        if not held:  # held: no valid heading, nothing to integrate
+            self.z = self.antiwindup.update(self.z, psi - ref, u, cmd, -d.Kz, self.period_s)
         self._x_hat = x_hat
         self._rudder = meas.rudder
         self._predict(x_hat, meas.rudder, cmd)

@@ -9,6 +9,7 @@ CONTROLLER_TYPES = {
     "pid": "wdr_control.controllers.pid:PID",
     "open-loop": "wdr_control.controllers.openloop:OpenLoop",
     "lqi": "wdr_control.controllers.lqi:LQI",
+    "cascade_pid": "wdr_control.controllers.cascade_pid:CascadePID",
     "nmpc": "wdr_control.controllers.nmpc:NMPC",
 }
 
