@@ -6,15 +6,24 @@ controller does not know the current; its integral action on the float heading e
 removes the offset the current causes).  Discrete LQR on the ZOH-sampled lateral model
 augmented with the error integral, steady-state Kalman filter from psi_F, psi_G, r_F,
 r_G; see :mod:`wdr_control.controllers.lqi_design`.  Rudder command clipped to the model's
-limit; the integral is frozen while the command saturates (anti-windup); the estimator is
-fed the rudder the actuator will deliver (angle and rate limits).  SI units, radians.
+limit; the estimator is fed the rudder the actuator will deliver (angle and rate limits).
+SI units, radians.
+
+Two-degree-of-freedom structure (docs/analysis.md, "Anti-windup and reference prefilter"):
+the set point reaches the loop through a :class:`~.reference_filter.ReferenceFilter`
+(critically damped, ``reference_bandwidth_rad_s``, turn rate <= ``reference_rate_max_deg_s``):
+the state is regulated to the filtered heading and its turn rate (both bodies), and the
+integral takes the error to the filtered heading only inside ``integrator_band_deg`` and not
+while the rudder saturates outward (:class:`~.antiwindup.ConditionalIntegrator`).  With a
+study preview the preview feed-forward shapes the turn and the prefilter is off.
 
 The controlled heading is the study's set-point target (``[setpoint] target``, "float" or
 "glider"; the setting ``target`` overrides it): the error, its integral and the
 ``q_heading`` weight are on that body's heading.
 
 Settings (``controllers/lqi.toml``): period_s, target, q_heading, q_difference, q_rate,
-q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg.
+q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg,
+integrator_band_deg (30), reference_bandwidth_rad_s (0.1; 0 = off), reference_rate_max_deg_s (2).
 
 Preview: with the study's ``[setpoint] preview_s`` > 0 the LQI adds the LQ-optimal
 feed-forward of the set-point changes it can see within that time (``Setpoint.known``;
