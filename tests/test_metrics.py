@@ -24,7 +24,7 @@ def test_heading_metrics_oscillation_never_settles():
 
 
 def test_wrapped_error_across_north():
-    t = np.arange(0, 10, 0.1)
+    t = np.arange(0, 200, 0.1)
     m = heading_metrics(t, np.full_like(t, 359.0), np.full_like(t, 1.0))
     assert abs(m["steady_error_deg"] - 2.0) < 1e-9
 
@@ -127,3 +127,75 @@ def test_umbilical_figures_are_the_last_runs_csv_columns():
     assert row["min_tension_n"] == -3.5 and row["slack_fraction"] == 0.25 and row["wall_s"] == 1.0
     assert set(row) == set(METRIC_COLUMNS) | set(UMBILICAL_COLUMNS)
     assert flatten({"diverged": True})["min_tension_n"] is None  # a diverged run: an empty cell
+
+
+def _short_step(duration_s, change_s=0.0):
+    """A heading that settles at 30 deg in 20 s after a change to it at ``change_s`` (from 0 deg)."""
+    t = np.arange(0, duration_s + 1e-9, 0.1)
+    sp = np.where(t < change_s, 0.0, 30.0)
+    psi = np.where(t < change_s, 0.0, 30 * (1 - np.exp(-(t - change_s).clip(0) / 5)))
+    return t, psi, sp
+
+
+def test_a_run_shorter_than_the_steady_state_window_has_no_steady_state_metrics():
+    from wdr_control.metrics import TAIL_S
+
+    t, psi, sp = _short_step(TAIL_S - 10.0)
+    m = heading_metrics(t, psi, sp)
+    assert np.isnan(m["steady_error_deg"]) and np.isnan(m["oscillation_pp_deg"])
+    assert set(m["not_judged"]) == {"steady_error_deg", "oscillation_pp_deg"}
+    assert "90.0 s after the last set-point change" in m["not_judged"]["steady_error_deg"]
+    assert m["settling_time_s"] is not None and m["settling_time_s"] < 20  # the transient metrics stay
+    long = heading_metrics(*_short_step(TAIL_S))  # exactly the window: measured
+    assert "not_judged" not in long and np.isfinite(long["steady_error_deg"])
+
+
+def test_a_late_set_point_change_counts_from_the_change_not_the_start():
+    # 300 s run, last change at 250 s: 50 s of steady state only
+    t, psi, sp = _short_step(300.0, change_s=250.0)
+    m = heading_metrics(t, psi, sp, change_times=(0.0, 250.0))
+    assert np.isnan(m["steady_error_deg"]) and "50.0 s" in m["not_judged"]["oscillation_pp_deg"]
+
+
+def test_judge_does_not_pass_a_criterion_it_could_not_judge():
+    from wdr_control.metrics import judge
+    from wdr_control.settings import Criteria
+
+    t, psi, sp = _short_step(60.0)
+    entry = {"target": "float", "float": heading_metrics(t, psi, sp), "solver": None}
+    v = judge(entry, Criteria())
+    assert v["settling_time_s"] and v["overshoot_deg"]  # judged and met
+    assert not v["steady_error_deg"] and not v["oscillation_pp_deg"] and not v["pass"]
+    assert set(v["not_judged"]) == {"steady_error_deg", "oscillation_pp_deg"}
+    full = judge({"target": "float", "float": heading_metrics(*_short_step(300.0)), "solver": None}, Criteria())
+    assert full["pass"] and "not_judged" not in full
+
+
+def test_a_short_step_is_not_judged_but_a_measured_failing_step_is_a_failure():
+    from wdr_control.metrics import judge, step_metrics
+    from wdr_control.settings import Criteria
+
+    t = np.arange(0, 260.01, 0.1)
+    sp = np.where(t < 200, 30.0, 40.0)
+    psi = np.where(t < 200, 30.0 + 5.0 * np.sin(t), 40.0)  # step 1 oscillates 10 deg p-p; step 2 only 60 s long
+    steps = step_metrics(t, psi, sp, (0.0, 200.0))
+    assert "not_judged" not in steps[0] and "not_judged" in steps[1]
+    v = judge({"target": "float", "float": {"steps": steps}, "solver": None}, Criteria())
+    assert not v["oscillation_pp_deg"] and "oscillation_pp_deg" not in v["not_judged"]  # failed, not unjudged
+    assert "steady_error_deg" in v["not_judged"] and not v["pass"]
+
+
+def test_the_shipped_sweep_and_studies_measure_their_steady_state():
+    """The steady-state window fits every shipped study's and the robustness sweep's steps, so
+    none of their verdicts is 'not judged'."""
+    from wdr_control.metrics import TAIL_S, step_windows
+    from wdr_control.settings import find_study, load_study
+    from wdr_control.settings.sweep_file import find_sweep, load_sweep
+
+    for name in ("default", "step_schedule", "paper_pid"):
+        st = load_study(find_study(name))
+        for _, change, end in step_windows(st.setpoint.change_times(), st.duration_s, st.setpoint.preview_s):
+            assert end - change >= TAIL_S, (name, change, end)
+    spec = load_sweep(find_sweep("robustness"))
+    assert dict(spec.fixed)["duration_s"] >= TAIL_S  # one set-point change, at t = 0
+    assert not any(v.key in ("duration_s", "setpoint.schedule") for v in spec.vary)

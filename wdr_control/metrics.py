@@ -8,6 +8,11 @@
 - steady_error_deg: mean error (set point - heading) over the last 100 s
 - oscillation_pp_deg: max - min error over the last 100 s
 
+The last two are the steady state: when the run ends less than ``TAIL_S`` (100 s) after the
+last set-point change, the window would hold the transient, so both are NaN (``null`` in
+metrics.json) and ``not_judged`` names them with the reason (:func:`steady_state_reason`);
+:func:`judge` then counts their criteria as not judged, never as met.
+
 Per-step metrics (:func:`step_metrics`, ``steps`` in a metrics entry): the same five figures
 for each set-point step over its window (:func:`step_windows`): from the change to the next
 change, or with the study's ``[setpoint] preview_s`` from ``preview_s`` before the change to
@@ -74,13 +79,34 @@ def heading_metrics(
         sign = np.sign(e_u[0]) if e_u[0] != 0 else 1.0
         overshoot = float(max(0.0, np.max(-sign * e_u)))
     tail = t >= t[-1] - tail_s
-    return {
+    out = {
         "iae_deg_s": iae,
         "settling_time_s": settling,
         "overshoot_deg": overshoot,
         "steady_error_deg": float(np.mean(err[tail])),
         "oscillation_pp_deg": float(np.max(err[tail]) - np.min(err[tail])),
     }
+    reason = steady_state_reason(float(t[-1]) - t_last, tail_s)
+    if reason:
+        out["steady_error_deg"] = out["oscillation_pp_deg"] = float("nan")
+        out["not_judged"] = dict.fromkeys(STEADY_STATE_METRICS, reason)
+    return out
+
+
+#: the metrics measured over the steady-state window (the last ``TAIL_S`` of a run or step)
+STEADY_STATE_METRICS = ("steady_error_deg", "oscillation_pp_deg")
+
+
+def steady_state_reason(after_change_s: float, tail_s: float = TAIL_S) -> str | None:
+    """Why the steady state cannot be measured (None: it can): the run ends ``after_change_s``
+    (s) after the last set-point change, less than the ``tail_s`` (s) steady-state window, which
+    would then hold the transient."""
+    if after_change_s >= tail_s - 1e-9:
+        return None
+    return (
+        f"only {after_change_s:.1f} s after the last set-point change, shorter than the {tail_s:g} s "
+        "steady-state window"
+    )
 
 
 def step_windows(change_times, t_end: float, preview_s: float = 0.0) -> list[tuple[float, float, float]]:
@@ -170,6 +196,10 @@ def judge(entry: dict, criteria, lost: bool = False) -> dict:
     dict
         ``{criterion: bool, ..., "lost_control": bool, "pass": bool}``; ``pass`` is every
         criterion met and control not lost.  A missing metric (never settled, diverged) fails.
+        A criterion whose metric could not be measured (a steady state on a run shorter than
+        its window: ``not_judged`` of the heading metrics) is not met, and
+        ``"not_judged": {criterion: reason}`` says so (present only then): a run is never
+        passed on a criterion that was not judged.
     """
     h = entry.get(entry.get("target") or "float") or {}
     steps = h.get("steps") or [h]
@@ -183,19 +213,42 @@ def judge(entry: dict, criteria, lost: bool = False) -> dict:
     s = entry.get("solver") or {}
     solves, fails = s.get("solves") or 0, s.get("failures") or 0
     frac = max(fails / solves if solves else 0.0, entry.get("sensor_fault_fraction") or 0.0)
-    out = {
-        "settling_time_s": every("settling_time_s", criteria.settling_time_s),
-        "overshoot_deg": every("overshoot_deg", criteria.overshoot_deg),
-        "steady_error_deg": every("steady_error_deg", criteria.steady_error_deg, absolute=True),
-        "oscillation_pp_deg": every("oscillation_pp_deg", criteria.oscillation_pp_deg),
-        "max_failure_fraction": bool(frac <= criteria.max_failure_fraction)
-        and not entry.get("diverged", False)
-        and not entry.get("controller_error", False),
+    limits = {  # heading criterion: (limit, judged on the absolute value)
+        "settling_time_s": (criteria.settling_time_s, False),
+        "overshoot_deg": (criteria.overshoot_deg, False),
+        "steady_error_deg": (criteria.steady_error_deg, True),
+        "oscillation_pp_deg": (criteria.oscillation_pp_deg, False),
     }
+    out = {k: every(k, *v) for k, v in limits.items()}
+    out["max_failure_fraction"] = (
+        bool(frac <= criteria.max_failure_fraction)
+        and not entry.get("diverged", False)
+        and not entry.get("controller_error", False)
+    )
     out = {k: bool(v) for k, v in out.items()}
     out["lost_control"] = bool(lost)
     out["pass"] = all(out[k] for k in criteria.NAMES) and not lost
+    # a steady-state criterion no measured step fails, but some step could not measure
+    unjudged = {
+        k: why for k, why in _not_judged(steps).items() if all(ok(m.get(k), *limits[k]) for m in _measured(steps, k))
+    }
+    if unjudged:
+        out["not_judged"] = unjudged
     return out
+
+
+def _not_judged(steps: list[dict]) -> dict[str, str]:
+    """``{metric: reason}`` of the steady-state metrics some step could not measure (its first reason)."""
+    found: dict[str, str] = {}
+    for m in steps:
+        for key, why in (m.get("not_judged") or {}).items():
+            found.setdefault(key, why)
+    return found
+
+
+def _measured(steps: list[dict], key: str) -> list[dict]:
+    """The steps whose ``key`` metric was measured."""
+    return [m for m in steps if key not in (m.get("not_judged") or {})]
 
 
 def result_lost_control(res, criteria) -> bool:

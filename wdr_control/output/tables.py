@@ -12,7 +12,8 @@ def format_rows(rows: list[tuple[str, ...]], sep: str = "  ", rule: str = "  ") 
 
 
 def format_table(metrics: dict) -> str:
-    """Side-by-side metrics table of all controllers (float and glider headings)."""
+    """Side-by-side metrics table of all controllers (float and glider headings); a steady-state
+    metric the run was too short to measure reads "not judged"."""
     rows = [
         (
             "controller",
@@ -33,6 +34,9 @@ def format_table(metrics: dict) -> str:
     def f(v, p=1):
         return "-" if v is None else f"{v:.{p}f}"
 
+    def steady(h, key):  # a steady-state metric the run was too short to measure (metrics.not_judged)
+        return "not judged" if h and key in (h.get("not_judged") or {}) else f(h and h[key], 2)
+
     for name, m in metrics["controllers"].items():
         for body in ("float", "glider"):
             h = m.get(body)
@@ -46,8 +50,8 @@ def format_table(metrics: dict) -> str:
                     f(h and h["iae_deg_s"], 0),
                     f(h and h["settling_time_s"]),
                     f(h and h["overshoot_deg"], 2),
-                    f(h and h["steady_error_deg"], 2),
-                    f(h and h["oscillation_pp_deg"], 2),
+                    steady(h, "steady_error_deg"),
+                    steady(h, "oscillation_pp_deg"),
                     f(m["rudder"]["max_abs_deg"]) if body == "float" else "",
                     (f"{s['median_ms']:.1f}/{s['p95_ms']:.1f}" if s else "-") if body == "float" else "",
                     f(m["wall_s"], 2) if body == "float" else "",
