@@ -59,7 +59,13 @@ def test_run_writes_results_and_json(tmp_path, capsys):
         "overshoot_deg",
         "steady_error_deg",
         "oscillation_pp_deg",
+        "not_judged",  # 60 s: shorter than the 100 s steady-state window
     }
+    assert pid["float"]["steady_error_deg"] is None and set(pid["float"]["not_judged"]) == {
+        "steady_error_deg",
+        "oscillation_pp_deg",
+    }
+    assert not pid["criteria"]["pass"] and "steady_error_deg" in pid["criteria"]["not_judged"]
     assert set(pid["rudder"]) == {"max_abs_deg", "max_rate_deg_s", "travel_deg"}
     assert pid["solver"] is None and pid["wall_s"] > 0
     ol = m["controllers"]["rudder-steps"]

@@ -44,6 +44,7 @@ class Analysis:
     margins: dict  #: name -> LoopMargins
     critical: dict  #: "pid_float"/"pid_glider" -> (kp_lo, kp_hi)
     lqi: Any  #: the LQI controller analysed
+    pid: Any = None  #: the PID controller analysed (its name and ``context.source`` say which)
 
     def as_dict(self) -> dict:
         def pair(v):
@@ -146,4 +147,4 @@ def analyse_study(study: Study, pid: str | None = None, lqi: str | None = None) 
     critical = {f"pid_{t}": critical_gain(lin, t, pid_ctl.gains) for t in ("float", "glider")}
     loops["lqi"] = lqi_ctl.linear_loop(lin)
     margins = {k: loop_margins(L) for k, L in loops.items()}
-    return Analysis(T, lin, lag, pid_ctl.gains, loops, margins, critical, lqi_ctl)
+    return Analysis(T, lin, lag, pid_ctl.gains, loops, margins, critical, lqi_ctl, pid_ctl)

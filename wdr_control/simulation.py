@@ -92,6 +92,29 @@ class SimResult:
     #: s, CPU time of the closed loop (``time.process_time``; for benchmarks: it changes nothing)
     cpu_s: float = 0.0
 
+    def to_pandas(self):
+        """The recorded time series as a ``pandas.DataFrame``: the columns of the run's CSV, in
+        its order and with its names (units in the names: ``t_s``, ``psi_float_deg``, ...; angles
+        in degrees), one row every ``record_dt_s``; ``attrs`` holds ``controller`` and ``target``.
+
+        Needs pandas, the optional extra ``pip install 'wdr-control[pandas]'``.
+
+        Raises
+        ------
+        ImportError
+            When pandas is not installed (the message names the extra).
+        """
+        try:
+            import pandas as pd
+        except ImportError as exc:
+            raise ImportError(
+                "SimResult.to_pandas() needs pandas, an optional extra: pip install 'wdr-control[pandas]' "
+                "(or pip install pandas)"
+            ) from exc
+        df = pd.DataFrame({name: np.asarray(v, float) for name, v in self.columns.items()})
+        df.attrs.update(controller=self.controller, target=self.target)
+        return df
+
 
 def initial_state(study: Study) -> np.ndarray:
     """Model state at t = 0 (Eq. 1 order): at rest unless ``[initial]`` says otherwise."""

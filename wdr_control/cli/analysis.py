@@ -16,7 +16,7 @@ from ..output.writers import clean_nan
 from ..runner import default_out
 from ..settings import find_study, load_study, refuse_plugins, shipped_file
 from ..validation import steering_of
-from .common import add_command
+from .common import add_command, logger
 
 _OUTPUT_HELP = (
     "folder for the PNGs (default: results/analysis/)",
@@ -56,7 +56,8 @@ def add_parsers(sub) -> None:
     r.add_argument(
         "--controller",
         metavar="NAME",
-        help="PID entry of the study whose gains to use (default: its first PID, else the shipped pid_paper)",
+        help="PID entry of the study whose gains to use (default: its first PID, else the shipped pid_paper; "
+        "the command names the one it analyses)",
     )
 
 
@@ -88,6 +89,16 @@ def _analyse(args: argparse.Namespace, which: str, study, out, pid_name: str | N
         return 1
     data = A.as_dict()
     data["study"] = study.name
+    data["controllers_analysed"] = analysed = _analysed(study, A, which)
+    log = logger(args.json)
+    for kind, c in analysed.items():
+        if c["shipped_fallback"]:
+            log(
+                f"analysing {kind.upper()} {c['name']!r} from {c['source']}: the study has no {kind} controller, "
+                f"so the shipped {c['name']} is analysed (name one in the study to analyse your own)"
+            )
+        else:
+            log(f"analysing {kind.upper()} {c['name']!r} of the study, settings from {c['source']}")
     if out is not None:
         with staged_dir(out) as tmp:
             names = []
@@ -132,6 +143,17 @@ def _analyse(args: argparse.Namespace, which: str, study, out, pid_name: str | N
     for f in data.get("figures", []):
         print(f"wrote {f}")
     return 0
+
+
+def _analysed(study, A, which: str) -> dict:
+    """Which controllers the analysis used: ``{kind: {name, source, shipped_fallback}}`` (``bode``:
+    the PID and the LQI; ``rlocus``: the PID); ``shipped_fallback`` when the study has no entry of
+    that kind and the shipped file was analysed instead."""
+    out = {}
+    for kind, ctl in (("pid", A.pid), ("lqi", A.lqi)) if which == "bode" else (("pid", A.pid),):
+        own = any(s.name == ctl.name and s.type == kind for s in study.controllers)
+        out[kind] = {"name": ctl.name, "source": str(ctl.context.source), "shipped_fallback": not own}
+    return out
 
 
 def _f(v, nd=1):

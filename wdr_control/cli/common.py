@@ -53,14 +53,64 @@ def logger(as_json: bool) -> Callable[..., None]:
 
 
 def progress(label: str, quiet: bool = False) -> Callable[[float], None]:
-    """A progress callback ``f(fraction)`` that writes one updating line on stderr (after 2 s)."""
-    state = {"t0": time.perf_counter(), "shown": False}
+    """A progress callback ``f(fraction)`` on stderr, shown once the run has taken 2 s: one
+    updating line (``\r``) on a terminal, otherwise (a log file, a CI job) one line per 10 %.
+
+    The wall clock only decides whether the line is shown, never anything simulated."""
+    state = {"t0": time.perf_counter(), "shown": False, "tenth": -1}
+    tty = _isatty(sys.stderr)
 
     def cb(frac: float) -> None:
         if quiet:
             return
-        if time.perf_counter() - state["t0"] > 2.0 or state["shown"]:
-            state["shown"] = True
+        if not (state["shown"] or time.perf_counter() - state["t0"] > 2.0):
+            return
+        state["shown"] = True
+        if tty:
             print(f"\r  {label}: {frac * 100:5.1f} %", end="" if frac < 1 else "\n", file=sys.stderr, flush=True)
+            return
+        tenth = int(frac * 10 + 1e-9)
+        if tenth > state["tenth"]:
+            state["tenth"] = tenth
+            print(f"  {label}: {tenth * 10:3d} %", file=sys.stderr, flush=True)
 
     return cb
+
+
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # a replaced or closed stream
+        return False
+
+
+def add_quiet(p: argparse.ArgumentParser, progress_help: str) -> None:
+    """``--no-progress`` (no progress line on stderr) and ``--quiet`` (no progress and no
+    informational lines; tables, verdicts, warnings and errors are still printed)."""
+    p.add_argument("--no-progress", action="store_true", help=progress_help)
+    p.add_argument(
+        "--quiet",
+        "-q",
+        action="store_true",
+        help="no progress and no informational lines (which controller runs, where results went); the "
+        "table, verdicts, warnings and errors are still printed",
+    )
+
+
+#: what ``--quiet`` still prints of a command's log: how to continue an interrupted command
+KEPT_WHEN_QUIET = ("interrupted", "continue with:")
+
+
+def quiet_logger(args: argparse.Namespace) -> Callable[..., None]:
+    """:func:`logger` of the command; under ``--quiet`` only the lines that say how to continue
+    an interrupted command (:data:`KEPT_WHEN_QUIET`) get through."""
+    log = logger(bool(getattr(args, "json", False)))
+    if not getattr(args, "quiet", False):
+        return log
+
+    def quiet(*a) -> None:
+        text = " ".join(map(str, a))
+        if any(k in text for k in KEPT_WHEN_QUIET):
+            log(*a)
+
+    return quiet

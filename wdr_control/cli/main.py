@@ -56,8 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     """Parse ``argv`` (default: ``sys.argv[1:]``), run the command, return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "command", None):
-        args = parser.parse_args(["run", *(argv if argv is not None else sys.argv[1:])])
+    if not getattr(args, "command", None):  # usage, not a run into the working folder
+        parser.print_usage(sys.stderr)
+        print("wdr-control: error: a command is required (e.g. 'wdr-control run'; --help lists them)", file=sys.stderr)
+        return 2
     interrupts.install()
     old_term = None
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:

@@ -9,7 +9,7 @@ from ..output.tables import format_rows
 from ..settings.sweep_file import find_sweep, load_sweep, refuse_plugins
 from ..sweep import run_sweep
 from ..sweep.engines import ENGINES, default_workers, max_workers
-from .common import add_force, logger
+from .common import add_force, add_quiet, quiet_logger
 
 
 def add_parser(sub) -> None:
@@ -62,7 +62,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--json", action="store_true", help="print summary.json alone on stdout (progress on stderr)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_quiet(p, "no progress bar on stderr")
     p.add_argument(
         "--no-plugins",
         action="store_true",
@@ -96,7 +96,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         spec = spec.with_seed(args.seed)
     if args.scheduler and args.engine != "dask":
         args.engine = "dask"
-    log = logger(args.json)
+    log = quiet_logger(args)
     res = run_sweep(
         spec,
         args.out,
@@ -106,7 +106,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         resume=args.resume,
         plots=not args.no_plots,
         log=log,
-        progress=not args.no_progress,
+        progress=not (args.no_progress or args.quiet),
         force=args.force,
         dashboard=args.dashboard,
         resume_options=("--no-plugins",) if args.no_plugins else (),
@@ -118,6 +118,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print()
     print(format_table(res.summary))
     print(format_reach(res.summary))
+    if args.quiet:
+        return 0
     print(
         f"\n{res.summary['finished']} scenarios in {res.summary['wall_s']:.0f} s; results in {res.out}/ "
         "(runs.csv, summary.json, cases/" + (", pass_fail.png, iae.png" if not args.no_plots else "") + ")"

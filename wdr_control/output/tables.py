@@ -58,3 +58,52 @@ def format_table(metrics: dict) -> str:
                 )
             )
     return format_rows(rows)
+
+
+def describe_criteria(criteria) -> str:
+    """The pass/fail criteria (:class:`~wdr_control.settings.Criteria`) in one line, as they
+    are judged (:func:`wdr_control.metrics.judge`)."""
+    c = criteria
+    return (
+        f"settling into +-2 deg within {c.settling_time_s:g} s of each set-point change, overshoot <= "
+        f"{c.overshoot_deg:g} deg, |steady error| <= {c.steady_error_deg:g} deg and oscillation <= "
+        f"{c.oscillation_pp_deg:g} deg p-p over the last 100 s, failed solves and invalid sensor samples <= "
+        f"{c.max_failure_fraction * 100:g} %, control not lost (|error| > {c.lost_control_error_deg:g} deg for "
+        f"> {c.lost_control_duration_s:g} s, from {c.lost_control_grace_s:g} s after a change)"
+    )
+
+
+def verdict_word(verdict: dict | None) -> str:
+    """``pass``, ``FAIL`` or ``NOT JUDGED`` (every criterion it could judge met, but some could
+    not be judged) of a :func:`~wdr_control.metrics.judge` verdict; ``-`` for none (open loop)."""
+    if not verdict:
+        return "-"
+    if verdict["pass"]:
+        return "pass"
+    failed = [k for k, ok in verdict.items() if ok is False and k not in ("pass", "lost_control")]
+    if verdict.get("lost_control") or any(k not in (verdict.get("not_judged") or {}) for k in failed):
+        return "FAIL"
+    return "NOT JUDGED"
+
+
+def format_verdicts(metrics: dict) -> str:
+    """One line per controller: its verdict against the criteria (metrics.json ``criteria``),
+    the criteria it failed, and those it could not judge with the reason."""
+    lines = []
+    for name, m in metrics["controllers"].items():
+        v = m.get("criteria")
+        if not v:
+            lines.append(f"  {name}: not judged (open loop)")
+            continue
+        unjudged = v.get("not_judged") or {}
+        failed = [k for k, ok in v.items() if ok is False and k not in ("pass", "lost_control") and k not in unjudged]
+        if v.get("lost_control"):
+            failed.append("lost control")
+        text = f"  {name}: {verdict_word(v)}"
+        if failed:
+            text += f" (failed: {', '.join(failed)})"
+        if unjudged:
+            why = "; ".join(dict.fromkeys(unjudged.values()))
+            text += f" (not judged: {', '.join(unjudged)}: {why})"
+        lines.append(text)
+    return "\n".join(lines)
