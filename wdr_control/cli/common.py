@@ -57,7 +57,7 @@ def progress(label: str, quiet: bool = False) -> Callable[[float], None]:
     updating line (``\r``) on a terminal, otherwise (a log file, a CI job) one line per 10 %.
 
     The wall clock only decides whether the line is shown, never anything simulated."""
-    state = {"t0": time.perf_counter(), "shown": False, "tenth": -1}
+    state = {"t0": time.perf_counter(), "shown": False, "tenth": 0}
     tty = _isatty(sys.stderr)
 
     def cb(frac: float) -> None:
