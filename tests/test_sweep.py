@@ -139,7 +139,8 @@ def test_case_file_reproduces_its_row(reference, tmp_path, capsys):
     m = json.loads(capsys.readouterr().out)["controllers"]["lqi"]
     for body in ("float", "glider"):
         for k, v in m[body].items():
-            assert row[f"{body}.{k}"] == v, (body, k)
+            if k != "not_judged":  # the reason a short run has no steady state: metrics.json only
+                assert row[f"{body}.{k}"] == v, (body, k)
     for k, v in m["rudder"].items():
         assert row[f"rudder.{k}"] == v
 
