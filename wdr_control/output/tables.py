@@ -12,7 +12,8 @@ def format_rows(rows: list[tuple[str, ...]], sep: str = "  ", rule: str = "  ") 
 
 
 def format_table(metrics: dict) -> str:
-    """Side-by-side metrics table of all controllers (float and glider headings)."""
+    """Side-by-side metrics table of all controllers (float and glider headings); a steady-state
+    metric the run was too short to measure reads "not judged"."""
     rows = [
         (
             "controller",
@@ -33,6 +34,9 @@ def format_table(metrics: dict) -> str:
     def f(v, p=1):
         return "-" if v is None else f"{v:.{p}f}"
 
+    def steady(h, key):  # a steady-state metric the run was too short to measure (metrics.not_judged)
+        return "not judged" if h and key in (h.get("not_judged") or {}) else f(h and h[key], 2)
+
     for name, m in metrics["controllers"].items():
         for body in ("float", "glider"):
             h = m.get(body)
@@ -46,11 +50,60 @@ def format_table(metrics: dict) -> str:
                     f(h and h["iae_deg_s"], 0),
                     f(h and h["settling_time_s"]),
                     f(h and h["overshoot_deg"], 2),
-                    f(h and h["steady_error_deg"], 2),
-                    f(h and h["oscillation_pp_deg"], 2),
+                    steady(h, "steady_error_deg"),
+                    steady(h, "oscillation_pp_deg"),
                     f(m["rudder"]["max_abs_deg"]) if body == "float" else "",
                     (f"{s['median_ms']:.1f}/{s['p95_ms']:.1f}" if s else "-") if body == "float" else "",
                     f(m["wall_s"], 2) if body == "float" else "",
                 )
             )
     return format_rows(rows)
+
+
+def describe_criteria(criteria) -> str:
+    """The pass/fail criteria (:class:`~wdr_control.settings.Criteria`) in one line, as they
+    are judged (:func:`wdr_control.metrics.judge`)."""
+    c = criteria
+    return (
+        f"settling into +-2 deg within {c.settling_time_s:g} s of each set-point change, overshoot <= "
+        f"{c.overshoot_deg:g} deg, |steady error| <= {c.steady_error_deg:g} deg and oscillation <= "
+        f"{c.oscillation_pp_deg:g} deg p-p over the last 100 s, failed solves and invalid sensor samples <= "
+        f"{c.max_failure_fraction * 100:g} %, control not lost (|error| > {c.lost_control_error_deg:g} deg for "
+        f"> {c.lost_control_duration_s:g} s, from {c.lost_control_grace_s:g} s after a change)"
+    )
+
+
+def verdict_word(verdict: dict | None) -> str:
+    """``pass``, ``FAIL`` or ``NOT JUDGED`` (every criterion it could judge met, but some could
+    not be judged) of a :func:`~wdr_control.metrics.judge` verdict; ``-`` for none (open loop)."""
+    if not verdict:
+        return "-"
+    if verdict["pass"]:
+        return "pass"
+    failed = [k for k, ok in verdict.items() if ok is False and k not in ("pass", "lost_control")]
+    if verdict.get("lost_control") or any(k not in (verdict.get("not_judged") or {}) for k in failed):
+        return "FAIL"
+    return "NOT JUDGED"
+
+
+def format_verdicts(metrics: dict) -> str:
+    """One line per controller: its verdict against the criteria (metrics.json ``criteria``),
+    the criteria it failed, and those it could not judge with the reason."""
+    lines = []
+    for name, m in metrics["controllers"].items():
+        v = m.get("criteria")
+        if not v:
+            lines.append(f"  {name}: not judged (open loop)")
+            continue
+        unjudged = v.get("not_judged") or {}
+        failed = [k for k, ok in v.items() if ok is False and k not in ("pass", "lost_control") and k not in unjudged]
+        if v.get("lost_control"):
+            failed.append("lost control")
+        text = f"  {name}: {verdict_word(v)}"
+        if failed:
+            text += f" (failed: {', '.join(failed)})"
+        if unjudged:
+            why = "; ".join(dict.fromkeys(unjudged.values()))
+            text += f" (not judged: {', '.join(unjudged)}: {why})"
+        lines.append(text)
+    return "\n".join(lines)
