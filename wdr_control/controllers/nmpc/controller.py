@@ -54,6 +54,8 @@ SOLVERS = ("rti", "rti-qrqp", "ipopt")
 QP_SOLVERS = ("daqp", "qpoases")
 ESTIMATORS = ("ekf", "oracle")
 SAFE_CONTROLLERS = {"lqi": LQI}
+#: the safe LQI's structure settings (docs/nmpc.md, "Safe controller")
+SAFE_STRUCTURE = {"integrator_band_deg": 180.0, "reference_bandwidth_rad_s": 0.0}
 _IGNORED_KEYS = ("type", "name", "file", "class", "label", "description")
 
 
@@ -153,9 +155,12 @@ class NMPC(Controller):
         #: on a cold cache compiled) here, before the first sample
         self._predictions = {n: self._make_prediction(n) for n in step_count.counts()}
         ms, qp = self._predictions[self.substeps]
-        #: the safe controller (at this period on the same design model)
+        #: the safe controller (at this period on the same design model), in the structure the
+        #: NMPC's hand-over rules were designed and tested with: it takes over mid-manoeuvre from
+        #: the vehicle's state (``follow``), so it regulates to the set point directly (no
+        #: reference prefilter) and integrates whenever the rudder is free (no error band)
         self.backup: SafeController = SAFE_CONTROLLERS[self.safe_kind](
-            f"{name}-safe", {"period_s": self.period_s, "target": self.target}, context
+            f"{name}-safe", {"period_s": self.period_s, "target": self.target, **SAFE_STRUCTURE}, context
         )
         #: every sensor checked: an invalid channel is held at its last valid sample and the
         #: EKF does not update from it (counted as a sensor fault)
