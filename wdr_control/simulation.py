@@ -29,7 +29,7 @@ from .model import IX, OUT_IX, ModelParams, make_env
 from .model.sea import plant_size
 from .model.wdr import is_irregular, make_sea, sea_input
 from .plant import Plant, measure
-from .plant.compiled_plant import NXA
+from .plant.compiled_plant import NX, NXA
 from .plant.sensors import draw_noise, noise_scales
 from .settings.study import ControllerSpec, Criteria, Study
 
@@ -424,6 +424,34 @@ def _sensor_messages(name: str, faults: dict[str, int], channels: dict[str, int]
     return out
 
 
+#: Recorded samples per call of the plant's mapped outputs.  Every call broadcasts the sea input
+#: (6 floats per wave component) to each of its columns, so a call over a whole run held about
+#: 5 kB per record of a 100-component sea (1 GB at 3600 s); in calls of this many columns the
+#: buffers stay at a few MB whatever the duration.
+OUTPUT_CHUNK = 1024
+
+
+def outputs_in_chunks(plant: Plant, traj: np.ndarray, idx: np.ndarray, env: np.ndarray) -> np.ndarray:
+    """The plant's outputs (OUTPUT_NAMES x len(idx)) at the columns ``idx`` of ``traj``
+    (augmented states, NXA x steps), evaluated in calls of at most :data:`OUTPUT_CHUNK`
+    columns.  Each column is evaluated on its own by the same compiled code, so the values are
+    those of one call over all columns, bit for bit; the last call is padded with its last
+    column, so one buffer size serves every run longer than a chunk."""
+    m = len(idx)
+    width = min(m, OUTPUT_CHUNK)
+    out = None
+    for a in range(0, m, width):
+        cols = idx[a : a + width]
+        if len(cols) < width:
+            cols = np.concatenate([cols, np.full(width - len(cols), cols[-1])])
+        y = plant.outputs_over(traj[:, cols], env)
+        if out is None:
+            out = np.empty((y.shape[0], m))
+        b = min(a + width, m)
+        out[:, a:b] = y[:, : b - a]
+    return out
+
+
 def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
     """Sample the run every record_dt_s into the named columns."""
     dt = study.dt_s
@@ -434,14 +462,13 @@ def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
     t_all = idx * dt
     keep = t_all <= study.duration_s + 1e-9
     idx, t = idx[keep], t_all[keep]
-    tr = traj[:, idx]
-    Y = plant.outputs_over(tr, env)
+    Y = outputs_in_chunks(plant, traj, idx, env)
 
     def g(name):
         return Y[OUT_IX[name]]
 
     deg = np.degrees
-    blk = np.minimum((np.arange(traj.shape[1])[idx] - 1).clip(0) // n, len(cmds) - 1)
+    blk = np.minimum((idx - 1).clip(0) // n, len(cmds) - 1)
     sp = study.setpoint
     cols = {
         "t_s": t,
@@ -449,7 +476,7 @@ def _record(study, plant, traj, env, cmds, n, logs) -> dict[str, np.ndarray]:
         "psi_glider_deg": deg(g("psi_G")),
         "r_float_deg_s": deg(g("r_F")),
         "r_glider_deg_s": deg(g("r_G")),
-        "rudder_deg": deg(tr[12]),
+        "rudder_deg": deg(traj[NX, idx]),
         "setpoint_deg": deg(sp.preview(t)) if sp else np.full(len(t), np.nan),
         "u_float_mps": g("u_F"),
         "u_glider_mps": g("u_G"),
