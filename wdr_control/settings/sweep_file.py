@@ -18,6 +18,7 @@ from ..errors import ConfigError
 from .locate import resolve_named_file, shipped_dir
 from .study import MAX_SEED, Criteria, load_study, read_criteria, study_from_data
 from .study import refuse_plugins as refuse_in_study
+from .sweep_waves import check_sweep_waves, fit_waves, swept_waves
 from .toml_reader import MAX_NAME_BYTES, TableReader, check_name, read_toml
 
 #: Longest sweep name (bytes): its scenarios are named ``<name>-<index>``, its seeded variants
@@ -26,7 +27,9 @@ MAX_SWEEP_NAME_BYTES = MAX_NAME_BYTES - 40
 #: distribution kinds of a ``[vary]`` table entry
 DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
 #: top-level study keys and tables a sweep may vary
-VARIABLE_TOP = ("duration_s", "dt_s", "record_dt_s", "waves", "current", "initial", "setpoint", "sensors", "plant")
+VARIABLE_TOP = (
+    "duration_s", "dt_s", "record_dt_s", "waves", "wind", "current", "initial", "setpoint", "sensors", "plant"
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,11 @@ class SweepSpec:
     fixed: tuple[tuple[str, Any], ...]  #: ``[fixed]``: dotted study keys set in every scenario
     criteria: Criteria | None  #: None: the base study's own ``[criteria]`` (or the defaults)
     raw: dict  #: the parsed file (for the fingerprint)
+
+    def swept_waves(self) -> dict[str, str]:
+        """``{waves key: where the sweep sets it}`` for its ``waves.*`` keys (fixed and varied)."""
+        keys = [(k, f'fixed."{k}"') for k, _ in self.fixed] + [(v.key, f'vary."{v.key}"') for v in self.vary]
+        return swept_waves(keys)
 
     @property
     def grid(self) -> tuple[Vary, ...]:
@@ -168,9 +176,21 @@ def load_sweep(path: str | Path) -> SweepSpec:
     spec = SweepSpec(name, str(path), str(base_path), controllers, samples, seed, vary, tuple(fixed), criteria, data)
     if spec.n_scenarios > 1_000_000:
         raise ConfigError(path, "samples", f"{spec.n_scenarios} scenarios is more than 1,000,000")
+    _check_waves(spec)
     if fixed:
         _check_fixed(spec)
     return spec
+
+
+def _check_waves(spec: SweepSpec) -> None:
+    """The sweep's ``waves.*`` keys against each other and the base study's ``[waves]``
+    (:func:`~wdr_control.settings.sweep_waves.check_sweep_waves`)."""
+    spectra = dict(spec.fixed).get("waves.spectrum")
+    spectra = None if "waves.spectrum" not in dict(spec.fixed) else [spectra]
+    for v in spec.vary:
+        if v.key == "waves.spectrum":
+            spectra = list(v.grid) if v.grid is not None else list(v.args) if v.kind == "choice" else []
+    check_sweep_waves(spec.path, read_toml(Path(spec.base_path)).get("waves"), spec.swept_waves(), spectra)
 
 
 def _check_fixed(spec: SweepSpec) -> None:
@@ -198,6 +218,7 @@ def _check_fixed(spec: SweepSpec) -> None:
         if key == "plant.model" and isinstance(value, str):
             value = str(resolve_named_file(value, "models", path, where))
         node[parts[-1]] = value
+    fit_waves(doc, spec.swept_waves())
     try:
         study_from_data(doc, base)
     except ConfigError as exc:
@@ -206,6 +227,8 @@ def _check_fixed(spec: SweepSpec) -> None:
             for key, value in spec.fixed:
                 if bare == key or bare.startswith(key + "."):
                     raise ConfigError(path, f'fixed."{key}"', f"{value!r}: {exc.message}") from None
+            if any(bare == v.key or bare.startswith(v.key + ".") for v in spec.vary):
+                return  # a key the scenarios draw (e.g. a required one): each case file is checked
         try:
             load_study(base)
         except ConfigError:

@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..settings import read_toml, resolve_named_file
 from ..settings.sweep_file import SweepSpec, Vary
+from ..settings.sweep_waves import fit_waves
 
 
 def draw(v: Vary, rng: np.random.Generator) -> Any:
@@ -121,4 +122,5 @@ def case_document(spec: SweepSpec, base: dict[str, Any], index: int) -> tuple[di
     doc["name"] = f"{spec.name}-{index}"
     for k, v in vals.items():
         set_key(doc, k, v, spec.path)
+    fit_waves(doc, spec.swept_waves())  # the base's keys of another kind of sea dropped
     return doc, vals
