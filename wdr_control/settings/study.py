@@ -45,10 +45,23 @@ MAX_GPS_STD_MPS = 10.0
 MAX_SEED = 2**63 - 1
 
 
-def run_memory_bytes(duration_s: float, dt_s: float, record_dt_s: float) -> float:
-    """Memory (bytes) a run allocates: the augmented trajectory (14 floats per plant step)
-    and the recorded columns (about 64 floats per record)."""
-    return 8.0 * (18 * (duration_s / dt_s + 1) + 64 * (duration_s / record_dt_s + 1))
+#: Floats a run keeps per plant step: the augmented state (``plant.compiled_plant.NXA``).
+STEP_FLOATS = 18
+#: Floats a run keeps per record and controller: the CSV columns (21, the true current's 2, and
+#: the controller's logged signals: the NMPC's 11), rounded up.
+RECORD_FLOATS = 48
+
+
+def run_memory_bytes(duration_s: float, dt_s: float, record_dt_s: float, controllers: int = 1) -> float:
+    """Memory (bytes) a study's run allocates in proportion to its duration, computed before it
+    starts: the augmented trajectory of one controller's run (:data:`STEP_FLOATS` per plant
+    step; the controllers run one after the other) and the recorded columns of every
+    controller (:data:`RECORD_FLOATS` per record, all kept until the results are written) plus
+    one more controller's worth for the copies made while writing and judging them.  What does
+    not grow with the duration (the interpreter, the compiled code, the plant's output buffers
+    of ``simulation.OUTPUT_CHUNK`` records; about 250 MB) is not counted."""
+    steps, records = duration_s / dt_s + 1, duration_s / record_dt_s + 1
+    return 8.0 * (STEP_FLOATS * steps + RECORD_FLOATS * records * (max(1, controllers) + 1))
 
 
 @dataclass(frozen=True)
@@ -413,14 +426,6 @@ def study_from_data(data: dict[str, Any], path: str | Path) -> Study:
     n_rec = round(record_dt / dt)
     if n_rec < 1 or abs(n_rec * dt - record_dt) > 1e-9 * max(1.0, record_dt):
         raise top.error("record_dt_s", f"{record_dt:g} s must be a whole multiple of the plant step dt_s = {dt:g} s")
-    need = run_memory_bytes(duration, dt, record_dt)
-    if need > MAX_RUN_BYTES:
-        raise top.error(
-            "duration_s",
-            f"a run of {duration:g} s at dt_s = {dt:g} s needs about {need / 2**30:.1f} GiB of memory "
-            f"(limit {MAX_RUN_BYTES / 2**30:.0f} GiB); shorten it or raise dt_s / record_dt_s",
-        )
-
     waves = _waves(top.table("waves"))
     wind = None
     wi = top.table("wind")
@@ -472,6 +477,14 @@ def study_from_data(data: dict[str, Any], path: str | Path) -> Study:
         raise top.error("controllers", f"controller names must be unique, {sorted(dup)[0]!r} repeats")
     criteria = read_criteria(top.table("criteria"))
     top.finish()
+    need = run_memory_bytes(duration, dt, record_dt, len(specs))
+    if need > MAX_RUN_BYTES:
+        raise top.error(
+            "duration_s",
+            f"a run of {duration:g} s at dt_s = {dt:g} s, recorded every {record_dt:g} s, of {len(specs)} "
+            f"controller(s) needs about {need / 2**30:.1f} GiB of memory (limit {MAX_RUN_BYTES / 2**30:.0f} GiB); "
+            "shorten it, raise dt_s / record_dt_s, or run fewer controllers",
+        )
     # fmt: off
     return Study(
         name=name, path=str(path), model=model, duration_s=duration, dt_s=dt, waves=waves, current=current,
