@@ -152,3 +152,10 @@ def test_a_one_scenario_irregular_sweep_with_wind_runs(tmp_path):
     (row,) = res.rows
     assert row["controller"] == "pid-paper" and not row["error"]
     assert row["waves.peak_period_s"] >= 2.0 and row["wind.direction_deg"] >= 0.0
+
+
+def test_a_spectrum_that_is_not_a_name_is_refused_naming_the_sweep_key(tmp_path):
+    path = _sweep(tmp_path, IRREGULAR.replace('"waves.spectrum" = "jonswap"', '"waves.spectrum" = [1]'))
+    with pytest.raises(ConfigError) as err:
+        load_sweep(path)
+    assert err.value.path == str(path) and err.value.key == 'fixed."waves.spectrum"'

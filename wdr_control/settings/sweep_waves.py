@@ -72,7 +72,7 @@ def fit_waves(doc: dict[str, Any], swept: Iterable[str]) -> None:
     spectrum = waves.get("spectrum") if "spectrum" in swept else None
     base = waves.get("spectrum", "regular") if "spectrum" not in swept else "regular"
     kind = scenario_spectrum(base if isinstance(base, str) else "regular", swept, spectrum)
-    if kind not in SEA_KEYS:
+    if not isinstance(kind, str) or kind not in SEA_KEYS:
         return  # not a kind of sea: the study reader names the value
     keep = set(SEA_KEYS[kind]) | set(COMMON_KEYS) | swept
     for key in [k for k in waves if k not in keep]:
@@ -107,7 +107,7 @@ def check_sweep_waves(
     """
     base = base_waves if isinstance(base_waves, dict) else {}
     base_spectrum = base.get("spectrum", "regular") if base else "regular"
-    base_spectrum = base_spectrum if base_spectrum in SEA_KEYS else "regular"
+    base_spectrum = base_spectrum if isinstance(base_spectrum, str) and base_spectrum in SEA_KEYS else "regular"
     own = [k for k in swept if k not in COMMON_KEYS]
     if not own and spectra is None:
         return
