@@ -159,3 +159,11 @@ def test_a_spectrum_that_is_not_a_name_is_refused_naming_the_sweep_key(tmp_path)
     with pytest.raises(ConfigError) as err:
         load_sweep(path)
     assert err.value.path == str(path) and err.value.key == 'fixed."waves.spectrum"'
+
+
+def test_a_wind_table_created_by_the_sweep_needs_its_speed(tmp_path):
+    path = _sweep(tmp_path, IRREGULAR.replace('"wind.speed_mps" = 6.0\n', ""))  # the default study has no [wind]
+    with pytest.raises(ConfigError) as err:
+        load_sweep(path)
+    assert err.value.path == str(path) and err.value.key == 'vary."wind.direction_deg"'
+    assert '"wind.speed_mps"' in err.value.message

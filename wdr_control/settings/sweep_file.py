@@ -26,6 +26,8 @@ from .toml_reader import MAX_NAME_BYTES, TableReader, check_name, read_toml
 MAX_SWEEP_NAME_BYTES = MAX_NAME_BYTES - 40
 #: distribution kinds of a ``[vary]`` table entry
 DISTRIBUTIONS = ("uniform", "normal", "choice", "integers")
+#: the keys a study table cannot do without (one of each tuple), for a table the sweep creates
+REQUIRED_WHEN_CREATED = {"wind": ("speed_mps",), "current": ("speed_mps",), "setpoint": ("heading_deg", "schedule")}
 #: top-level study keys and tables a sweep may vary
 VARIABLE_TOP = (
     "duration_s", "dt_s", "record_dt_s", "waves", "wind", "current", "initial", "setpoint", "sensors", "plant"
@@ -177,6 +179,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if spec.n_scenarios > 1_000_000:
         raise ConfigError(path, "samples", f"{spec.n_scenarios} scenarios is more than 1,000,000")
     _check_waves(spec)
+    _check_created_tables(spec)
     if fixed:
         _check_fixed(spec)
     return spec
@@ -191,6 +194,25 @@ def _check_waves(spec: SweepSpec) -> None:
         if v.key == "waves.spectrum":
             spectra = list(v.grid) if v.grid is not None else list(v.args) if v.kind == "choice" else []
     check_sweep_waves(spec.path, read_toml(Path(spec.base_path)).get("waves"), spec.swept_waves(), spectra)
+
+
+def _check_created_tables(spec: SweepSpec) -> None:
+    """A table the base study lacks and the sweep creates (``"wind.direction_deg"`` on a base
+    without ``[wind]``) needs its required keys from the sweep: refused here naming the sweep
+    file and the key that creates it, not in every scenario's case file."""
+    base = read_toml(Path(spec.base_path))
+    keys = [(k, f'fixed."{k}"') for k, _ in spec.fixed] + [(v.key, f'vary."{v.key}"') for v in spec.vary]
+    for table, required in REQUIRED_WHEN_CREATED.items():
+        mine = [(k.split(".", 1)[1], where) for k, where in keys if k.startswith(table + ".")]
+        if not mine or table in base or any(k in required for k, _ in mine):
+            continue
+        need = " or ".join(f'"{table}.{r}"' for r in required)
+        raise ConfigError(
+            spec.path,
+            mine[0][1],
+            f"the base study {spec.base_path} has no [{table}] table: the sweep creates it and must set {need} "
+            "in [fixed] or [vary] too",
+        )
 
 
 def _check_fixed(spec: SweepSpec) -> None:
