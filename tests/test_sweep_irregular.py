@@ -167,3 +167,11 @@ def test_a_wind_table_created_by_the_sweep_needs_its_speed(tmp_path):
         load_sweep(path)
     assert err.value.path == str(path) and err.value.key == 'vary."wind.direction_deg"'
     assert '"wind.speed_mps"' in err.value.message
+
+
+def test_a_bad_fixed_value_after_an_irregular_sea_names_the_fixed_key(tmp_path):
+    # [sensors] is read after [waves]: the varied sea stands in with one of its values
+    path = _sweep(tmp_path, IRREGULAR.replace("[vary]\n", '"sensors.heading_std_deg" = -1.0\n[vary]\n'))
+    with pytest.raises(ConfigError) as err:
+        load_sweep(path)
+    assert err.value.path == str(path) and err.value.key == 'fixed."sensors.heading_std_deg"'

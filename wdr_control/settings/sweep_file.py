@@ -215,13 +215,21 @@ def _check_created_tables(spec: SweepSpec) -> None:
         )
 
 
+def _some_value(v: Vary) -> Any:
+    """A value a varied key can take: its first grid value or choice, the low end of a uniform
+    or integers range, the mean of a normal distribution."""
+    return v.grid[0] if v.grid is not None else v.args[0]
+
+
 def _check_fixed(spec: SweepSpec) -> None:
     """Check the ``[fixed]`` values on the base study, so that a bad one is reported against
     the sweep file's ``fixed."<key>"`` (not as a mistake in every scenario's case file)."""
     path, base = Path(spec.path), Path(spec.base_path)
     doc = read_toml(base)
-    for key, value in spec.fixed:
-        where = f'fixed."{key}"'
+    # a varied waves key stands in with one of its values: a sea the sweep makes irregular needs
+    # its drawn significant_height_m and peak_period_s before the fixed keys after [waves] are read
+    stand_ins = [(v.key, _some_value(v), f'vary."{v.key}"') for v in spec.vary if v.key.startswith("waves.")]
+    for key, value, where in [*((k, v, f'fixed."{k}"') for k, v in spec.fixed), *stand_ins]:
         table = next((t for t in ("plant.scale.", "plant.set.") if key.startswith(t)), None)
         if table is not None:
             node = doc.setdefault("plant", {})
