@@ -143,3 +143,56 @@ def test_lqi_follow_stays_bumpless_with_the_prefilter():
         assert ctl._u_free - ctl.design.Kz * ctl.z == pytest.approx(applied, abs=1e-9)
     nxt = ctl.step(_measurement(c, 200), st.setpoint)
     assert abs(nxt - applied) < np.radians(1.0)
+
+
+def _open_loop_commands(ctl, wave_rad, omega, n=400):
+    """The LQI's commands on a constructed measurement: both bodies at the set point (0) plus
+    a wave yaw ``wave_rad sin(omega t)`` on the headings and its derivative on the gyros; the
+    rudder feedback follows the command (fed back, rate-limited by nothing)."""
+    from wdr_control.plant.sensors import Measurement
+    from wdr_control.settings.study import Setpoint
+
+    sp = Setpoint("float", ((0.0, 0.0),))
+    cmds, rudder = [], 0.0
+    for k in range(n):
+        t = k * ctl.period_s
+        yw, rw = wave_rad * np.sin(omega * t), wave_rad * omega * np.cos(omega * t)
+        m = Measurement(t, yw, yw, rw, rw, 0.3, 0.0, rudder, np.zeros(12), np.zeros(1))
+        rudder = ctl.step(m, sp)
+        cmds.append(rudder)
+    return np.array(cmds)
+
+
+def test_lqi_wave_filter_keeps_the_wave_yaw_out_of_the_rudder():
+    st = load_study(study_file("default"))
+    plain = make_controller(_spec(), st)
+    filtered = make_controller(_spec(wave_filter=True), st)
+    assert plain.design.wave is None and filtered.design.wave is not None
+    omega = filtered.design.wave.omega_rad_s  # the sea of the study (H 0.2 m, lambda 8 m)
+    assert omega == pytest.approx(np.sqrt(9.81 * 2 * np.pi / 8.0), rel=1e-6)
+    amp = np.radians(2.0)
+    tail = slice(200, None)
+    spread_plain = np.ptp(_open_loop_commands(plain, amp, omega)[tail])
+    spread_filtered = np.ptp(_open_loop_commands(filtered, amp, omega)[tail])
+    assert spread_filtered < 0.5 * spread_plain  # the rudder no longer answers the wave yaw
+    # a low-frequency heading error still gets the full answer: the same first command
+    from wdr_control.plant.sensors import Measurement
+    from wdr_control.settings.study import Setpoint
+
+    sp = Setpoint("float", ((0.0, np.radians(10.0)),))
+    m = Measurement(0.0, 0.0, 0.0, 0.0, 0.0, 0.3, 0.0, 0.0, np.zeros(12), np.zeros(1))
+    a, b = make_controller(_spec(), st), make_controller(_spec(wave_filter=True), st)
+    a.reference = b.reference = type(a.reference)(0.0, a.reference.rate_max, a.period_s)  # no prefilter
+    assert b.step(m, sp) == pytest.approx(a.step(m, sp), rel=0.25)
+
+
+def test_lqi_wave_filter_off_is_the_plain_design_and_bad_settings_are_named():
+    st = load_study(study_file("default"))
+    off = make_controller(_spec(wave_filter=False, wave_yaw_std_deg=3.0), st)
+    plain = make_controller(_spec(), st)
+    np.testing.assert_array_equal(off.design.M, plain.design.M)
+    assert off.design.M.shape == (len(off.design.states), 4)
+    with pytest.raises(ConfigError, match="wave_yaw_std_deg"):
+        make_controller(_spec(wave_filter=True, wave_yaw_std_deg=0.0), st)
+    with pytest.raises(ConfigError, match="wave_filter"):
+        make_controller(_spec(wave_filter="yes"), st)

@@ -59,6 +59,17 @@ from .sensor_gate import SensorGate
 INTEGRATOR_BAND_DEG = 30.0
 REFERENCE_BANDWIDTH_RAD_S = 0.1
 REFERENCE_RATE_MAX_DEG_S = 2.0
+WAVE_YAW_STD_DEG = 1.0
+WAVE_FILTER_DAMPING = 0.2
+
+
+def _wave_filter_settings(r: TableReader) -> dict[str, float]:
+    """``wave_filter`` (bool), ``wave_yaw_std_deg`` (deg, > 0), ``wave_filter_damping`` (zeta):
+    the filter's wave yaw model (:mod:`~wdr_control.estimation.wave_model`); off: std 0."""
+    on = r.boolean("wave_filter", False)
+    std_deg = r.number("wave_yaw_std_deg", WAVE_YAW_STD_DEG, min=1e-3, max=45.0, unit="deg")
+    damping = r.number("wave_filter_damping", WAVE_FILTER_DAMPING, min=0.01, max=2.0)
+    return {"wave_yaw_std_rad": math.radians(std_deg) if on else 0.0, "wave_damping": damping}
 
 
 class LQI(Controller):
@@ -81,6 +92,7 @@ class LQI(Controller):
             meas_heading_std_rad=math.radians(r.number("meas_heading_std_deg", 0.5, min=1e-4, max=90.0, unit="deg")),
             meas_rate_std_rads=math.radians(r.number("meas_rate_std_deg_s", 0.3, min=1e-4, max=90.0, unit="deg/s")),
             process_std=math.radians(r.number("process_std_deg", 0.5, min=1e-4, max=90.0, unit="deg")),
+            **_wave_filter_settings(r),
         )
         self.antiwindup = ConditionalIntegrator.from_settings(r, INTEGRATOR_BAND_DEG)
         self.reference = ReferenceFilter.from_settings(
@@ -144,7 +156,8 @@ class LQI(Controller):
         dx[self.iG] -= ref
         dx[self.irF] -= rate
         dx[self.irG] -= rate
-        return float(-(d.Kx @ dx)[0]) + d.trim.delta
+        n = d.n_lateral  # the gains are zero on any wave oscillators after the lateral states
+        return float(-(d.Kx[:, :n] @ dx[:n])[0]) + d.trim.delta
 
     def feedback(self, x_named: dict[str, float], ref: float) -> float:
         """The LQI's law on a state given by name (rad, m/s; the design's lateral states),
@@ -190,6 +203,8 @@ class LQI(Controller):
             y[bad] = (d.C @ self.x_pred)[bad]
         x_hat = self.x_pred + d.M @ (y - d.C @ self.x_pred)
         held = self._controlled in checked.invalid
+        # the integral takes the measured heading: it averages the wave yaw out by itself and
+        # stays offset-free; a wave filter acts on the state feedback (x_hat)
         psi = x_hat[self.iF if self.target == "float" else self.iG] if held else self._heading(meas)
         target = psi + wrap_pi(setpoint.at(meas.t_s) - psi)
         if self.reference.heading is None:  # the first sample: the reference starts at the vehicle

@@ -9,6 +9,12 @@ psi_G - psi_F, r_F, r_G, z) and R on the rudder.  State estimate: steady-state K
 filter (current-estimator form) from the four yaw measurements psi_F, psi_G, r_F, r_G.
 All in SI/rad.
 
+Wave filter (``LQIWeights.wave_yaw_std_rad`` > 0 in waves): the filter's model carries two
+wave-frequency yaw oscillators (:mod:`~wdr_control.estimation.wave_model`, one per body) on
+top of the lateral model: the compasses measure ``psi + x_w``, the gyros ``r + x_w'``, and the
+gains act on the low-frequency states only (the oscillators are neither controllable nor
+weighted), so the LQI does not steer the wave yaw.
+
 Preview (:meth:`LQIDesign.preview_gains`): the LQI regulates the state relative to the set
 point, so a set-point change ``dr`` between two samples enters that state as the known
 disturbance ``-E dr`` (``E``: 1 on both headings).  The LQ-optimal answer to a known future
@@ -25,6 +31,7 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from ..estimation.wave_model import WaveYawModel, for_sea
 from ..linear.linearize import LATERAL_STATES, OUTPUTS, lateral_model
 from ..linear.trim import Trim, trim
 from ..model import ModelParams
@@ -44,15 +51,17 @@ class LQIWeights:
     meas_heading_std_rad: float  # compass noise assumed by the filter
     meas_rate_std_rads: float  # gyro noise assumed by the filter
     process_std: float  # rudder-equivalent process noise (rad)
+    wave_yaw_std_rad: float = 0.0  # stationary std of the wave yaw the filter expects (0: no wave filter)
+    wave_damping: float = 0.2  # zeta of the wave yaw oscillator
 
 
 @dataclass(frozen=True)
 class LQIDesign:
     period_s: float
-    Ad: np.ndarray
+    Ad: np.ndarray  # the filter's model: the lateral states, then any wave oscillators
     Bd: np.ndarray
     C: np.ndarray  # y = C x (psi_F, psi_G, r_F, r_G)
-    Kx: np.ndarray  # u = -Kx (x - x_ref) - Kz z
+    Kx: np.ndarray  # u = -Kx (x - x_ref) - Kz z, on the filter's state (0 on the wave oscillators)
     Kz: float
     M: np.ndarray  # Kalman filter gain (current estimator)
     states: tuple[str, ...]
@@ -64,12 +73,19 @@ class LQIDesign:
     Qa: np.ndarray | None = None
     S: np.ndarray | None = None
     r_rudder: float = 1.0
+    #: the wave yaw model of the filter (None: no wave filter)
+    wave: WaveYawModel | None = None
+
+    @property
+    def n_lateral(self) -> int:
+        """Number of lateral (low-frequency) states at the front of the filter's state."""
+        return len(self.states)
 
     def preview_gains(self, steps: int) -> np.ndarray:
         """``G_j`` (rad of rudder per rad of set-point change ``j + 1`` periods ahead, ``j =
         0 .. steps - 1``) of the LQ-optimal set-point feed-forward (module docstring)."""
         Aa, Ba, S = self.Aa, self.Ba, self.S
-        K = np.hstack([self.Kx, [[self.Kz]]])
+        K = np.hstack([self.Kx[:, : self.n_lateral], [[self.Kz]]])
         Ac = Aa - Ba @ K
         E = np.zeros(Aa.shape[0])
         E[[self.states.index("psi_F"), self.states.index("psi_G")]] = 1.0
@@ -105,7 +121,9 @@ class LQIDesign:
         return control.ss(L.A, L.B, -L.C, -L.D, self.period_s, name="L_lqi")
 
 
-def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "psi_F") -> LQIDesign:
+def design_lqi(
+    trim: Trim, period_s: float, w: LQIWeights, controlled: str = "psi_F", wave: WaveYawModel | None = None
+) -> LQIDesign:
     """Discrete LQI with a steady-state Kalman filter at a trim point.
 
     Parameters
@@ -118,6 +136,8 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "ps
         Weights and noise levels.
     controlled : str
         The controlled heading, "psi_F" or "psi_G" (error weight and integral).
+    wave : WaveYawModel, optional
+        The wave yaw model of the filter (module docstring); None: no wave filter.
 
     Returns
     -------
@@ -145,6 +165,15 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "ps
     K, S, _ = control.dlqr(Aa, Ba, Q, np.array([[w.r_rudder]]))
     K = np.asarray(K)
     Qn = (w.process_std**2) * (Bd @ Bd.T) + 1e-8 * np.eye(n)
+    Kx = np.asarray(K[:, :n])
+    if wave is not None:  # two wave yaw oscillators, float then glider: [x_w, x_w'] each
+        Phi, Qw = wave.discrete(period_s)
+        Ad, Qn = sla.block_diag(Ad, Phi, Phi), sla.block_diag(Qn, Qw, Qw)
+        Bd = np.vstack([Bd, np.zeros((4, 1))])
+        Cw = np.zeros((4, 4))  # rows psi_F, psi_G, r_F, r_G
+        Cw[0, 0], Cw[1, 2], Cw[2, 1], Cw[3, 3] = 1.0, 1.0, 1.0, 1.0
+        C = np.hstack([C, Cw])
+        Kx = np.hstack([Kx, np.zeros((1, 4))])
     Rn = np.diag([w.meas_heading_std_rad**2] * 2 + [w.meas_rate_std_rads**2] * 2)
     Pn = sla.solve_discrete_are(Ad.T, C.T, Qn, Rn)
     M = Pn @ C.T @ np.linalg.inv(C @ Pn @ C.T + Rn)
@@ -153,7 +182,7 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "ps
         Ad,
         Bd,
         C,
-        K[:, :n],
+        Kx,
         float(K[0, n]),
         M,
         LATERAL_STATES,
@@ -164,6 +193,7 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "ps
         Qa=Q,
         S=np.asarray(S),
         r_rudder=w.r_rudder,
+        wave=wave,
     )
 
 
@@ -171,7 +201,9 @@ def design_lqi(trim: Trim, period_s: float, w: LQIWeights, controlled: str = "ps
 def _nominal_design(
     params: ModelParams, env_nominal: tuple[float, ...], period_s: float, w: LQIWeights, controlled: str
 ) -> LQIDesign:
-    design = design_lqi(trim(params, np.array(env_nominal), 0.0), period_s, w, controlled)
+    env = np.array(env_nominal)
+    wave = for_sea(env, w.wave_damping, w.wave_yaw_std_rad) if w.wave_yaw_std_rad > 0 else None
+    design = design_lqi(trim(params, env, 0.0), period_s, w, controlled, wave)
     for v in vars(design).values():  # shared by every controller of this key: read-only
         if isinstance(v, np.ndarray):
             v.flags.writeable = False
