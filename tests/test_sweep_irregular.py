@@ -175,3 +175,20 @@ def test_a_bad_fixed_value_after_an_irregular_sea_names_the_fixed_key(tmp_path):
     with pytest.raises(ConfigError) as err:
         load_sweep(path)
     assert err.value.path == str(path) and err.value.key == 'fixed."sensors.heading_std_deg"'
+
+
+def test_the_shipped_irregular_sweep_draws_both_spectra_wind_and_the_regular_sweeps_mismatch(tmp_path):
+    from wdr_control.settings.sweep_file import find_sweep
+
+    spec = load_sweep(find_sweep("irregular"))
+    regular = load_sweep(find_sweep("robustness"))
+    assert spec.n_scenarios == 75
+    assert spec.criteria == regular.criteria  # judged as the regular-wave sweep is
+    (tmp_path / "out").mkdir()
+    cases = prepare_cases(spec, tmp_path / "out", list(range(spec.n_scenarios)))
+    studies = [load_study(p) for p in cases.values()]
+    assert {s.waves.spectrum for s in studies} == {"jonswap", "pierson-moskowitz"}
+    assert all(0.1 <= s.waves.significant_height_m <= 0.35 and 2.0 <= s.waves.peak_period_s <= 5.0 for s in studies)
+    assert len({s.waves.seed for s in studies}) > 70  # a drawn sea per scenario
+    assert all(s.wind is not None and 0.0 <= s.wind.speed_mps <= 8.0 for s in studies)
+    assert all(s.duration_s == 300.0 for s in studies)
