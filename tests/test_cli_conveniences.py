@@ -124,7 +124,8 @@ def test_run_quiet_prints_the_table_and_verdict_only_and_simulates_the_same(tmp_
     assert main(["run", str(p), "--out", str(tmp_path / "b"), "--no-plots", "--quiet"]) == 0
     cap = capsys.readouterr()
     assert "running pid-paper" in loud and "running pid-paper" not in cap.out
-    assert "results written" not in cap.out and "IAE deg s" in cap.out and "pid-paper: FAIL" in cap.out
+    # 5 s in waves: shorter than the wave filter's two edges, nothing of the heading is judged (docs/sweep.md)
+    assert "results written" not in cap.out and "IAE deg s" in cap.out and "pid-paper: NOT JUDGED" in cap.out
     assert cap.err == ""
     # what is printed never changes what is simulated
     assert (tmp_path / "a" / "pid-paper.csv").read_bytes() == (tmp_path / "b" / "pid-paper.csv").read_bytes()
@@ -145,10 +146,10 @@ def test_run_prints_the_verdict_and_check_exits_1_on_a_miss(tmp_path, capsys):
     assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-plots"]) == 0  # without --check: 0
     out = capsys.readouterr().out
     assert "criteria (the defaults): settling into +-2 deg within 90 s" in out
-    assert "pid-paper: FAIL (failed: settling_time_s" in out and "rudder-steps: not judged (open loop)" in out
+    assert "pid-paper: NOT JUDGED (not judged: settling_time_s" in out and "rudder-steps: not judged (open loop)" in out
     # 5 s: the steady state is not judged, and said so, in the table and the verdict
     assert "not judged" in out.split("criteria (")[0]
-    assert "not judged: steady_error_deg, oscillation_pp_deg: only 5.0 s after the last set-point change" in out
+    assert "steady_error_deg, oscillation_pp_deg" in out and "only 5.0 s after the last set-point change" in out
     assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-plots", "--check"]) == 1
     assert "--check: criteria not met by pid-paper" in capsys.readouterr().err
 
@@ -171,7 +172,17 @@ def test_a_run_too_short_for_the_steady_state_fails_check_as_not_judged(tmp_path
     v = json.loads((tmp_path / "o" / "metrics.json").read_text())["controllers"]["lqi"]["criteria"]
     if v["settling_time_s"] and v["overshoot_deg"]:  # every criterion it could judge is met
         assert "  lqi: NOT JUDGED (not judged: steady_error_deg, oscillation_pp_deg" in out
-    assert rc == 1 and v["pass"] is False and set(v["not_judged"]) == {"steady_error_deg", "oscillation_pp_deg"}
+    assert (
+        rc == 1
+        and v["pass"] is False
+        and set(v["not_judged"])
+        == {
+            "steady_error_deg",
+            "oscillation_pp_deg",
+            "rudder_travel_deg_per_min",  # the rudder's steady state is not judged either
+            "rate_limited_fraction",
+        }
+    )
 
 
 # ---------------------------------------------------------------- bode and rlocus name their controllers

@@ -115,17 +115,19 @@ def test_result_metrics_report_the_umbilical_minimum_tension_and_slack_fraction(
     assert taut["warnings"] == []
 
 
-def test_umbilical_figures_are_the_last_runs_csv_columns():
+def test_umbilical_figures_follow_the_worker_column_and_the_criteria_figures_follow_them():
     from wdr_control.settings.sweep_file import find_sweep, load_sweep
     from wdr_control.sweep.run import columns
-    from wdr_control.sweep.worker import METRIC_COLUMNS, UMBILICAL_COLUMNS, flatten
+    from wdr_control.sweep.worker import CRITERIA_EXTRA_COLUMNS, FLAT_COLUMNS, UMBILICAL_COLUMNS, flatten
 
     cols = columns(load_sweep(find_sweep("robustness")))
-    assert cols[-2:] == ["min_tension_n", "slack_fraction"] == list(UMBILICAL_COLUMNS)
-    assert cols.index("worker") == len(cols) - 3  # every earlier column where it was
+    extra = len(CRITERIA_EXTRA_COLUMNS)
+    assert cols[-extra:] == list(CRITERIA_EXTRA_COLUMNS)  # appended after every earlier column
+    assert cols[-extra - 2 : -extra] == ["min_tension_n", "slack_fraction"] == list(UMBILICAL_COLUMNS)
+    assert cols.index("worker") == len(cols) - extra - 3  # every earlier column where it was
     row = flatten({"min_tension_n": -3.5, "slack_fraction": 0.25, "wall_s": 1.0})
     assert row["min_tension_n"] == -3.5 and row["slack_fraction"] == 0.25 and row["wall_s"] == 1.0
-    assert set(row) == set(METRIC_COLUMNS) | set(UMBILICAL_COLUMNS)
+    assert set(row) == set(FLAT_COLUMNS)
     assert flatten({"diverged": True})["min_tension_n"] is None  # a diverged run: an empty cell
 
 
@@ -167,7 +169,9 @@ def test_judge_does_not_pass_a_criterion_it_could_not_judge():
     assert v["settling_time_s"] and v["overshoot_deg"]  # judged and met
     assert not v["steady_error_deg"] and not v["oscillation_pp_deg"] and not v["pass"]
     assert set(v["not_judged"]) == {"steady_error_deg", "oscillation_pp_deg"}
-    full = judge({"target": "float", "float": heading_metrics(*_short_step(300.0)), "solver": None}, Criteria())
+    t_full, psi_full, sp_full = _short_step(300.0)
+    quiet = rudder_metrics(t_full, np.zeros_like(t_full), 10.0)  # a rudder that meets its criteria
+    full = judge({"target": "float", "float": heading_metrics(t_full, psi_full, sp_full), "rudder": quiet}, Criteria())
     assert full["pass"] and "not_judged" not in full
 
 

@@ -100,9 +100,19 @@ def test_runs_csv_summary_and_columns(reference):
     # a worker compiles nothing new after its first scenario (sea state and plant scale are runtime inputs)
     raw = sorted(read_runs(reference / "runs.csv"), key=lambda r: r["scenario"])
     assert all(not r["builds"] for r in raw if r["scenario"] > 0), [r["builds"] for r in raw]
-    # the umbilical's figures, the last columns
-    assert header[-2:] == ["min_tension_n", "slack_fraction"]
+    # the umbilical's figures after the worker column, then the criteria's figures, the last columns
+    from wdr_control.sweep.worker import CRITERIA_EXTRA_COLUMNS
+
+    n = len(CRITERIA_EXTRA_COLUMNS)
+    assert header[-n - 3 : -n] == ["worker", "min_tension_n", "slack_fraction"]
+    assert header[-n:] == list(CRITERIA_EXTRA_COLUMNS)
     assert all(isinstance(r["min_tension_n"], float) and 0.0 <= r["slack_fraction"] <= 1.0 for r in raw)
+    assert all(r["rudder.travel_deg_per_min"] > 0 and 0.0 <= r["rudder.rate_limited_fraction"] <= 1.0 for r in raw)
+    assert all(r["wave_filter.corner_rads"] > 0 and r["float.overshoot_raw_deg"] >= 0 for r in raw)
+    for name in ("pid-paper", "lqi"):
+        c = s["controllers"][name]
+        assert c["rudder_travel_deg_per_min"]["p50"] <= c["rudder_travel_deg_per_min"]["max"]
+        assert "ok.rudder_travel_deg_per_min" in c["criteria_met"]
 
 
 @pytest.mark.slow

@@ -8,6 +8,20 @@
 - steady_error_deg: mean error (set point - heading) over the last 100 s
 - oscillation_pp_deg: max - min error over the last 100 s
 
+Heading accuracy -- settling, overshoot, steady error, oscillation -- is judged on the heading
+low-passed below the study's wave band (:mod:`wdr_control.wave_band`, docs/sweep.md "Criteria"):
+a zero-phase (forward-backward) Butterworth whose corner is half the sea's lowest significant
+encounter frequency, derived from the study's sea only and the same for every controller (no lag
+is added to settling); only samples at least ``edge_s`` from either end of the record are judged,
+so the filter's padding neither invents nor hides an error.  Beside them: ``wave_yaw_std_deg``,
+``wave_yaw_pp_deg`` (raw minus low-passed heading over the judged steady-state window) and the raw
+heading's ``settling_time_raw_s``, ``overshoot_raw_deg``, ``steady_error_raw_deg``,
+``oscillation_pp_raw_deg``.  Calm water (or no study given): the raw heading is judged.
+
+Rudder activity (:func:`rudder_metrics`): travel per minute and the share of the time at the
+actuator's rate limit, over the run and over the steps' steady-state windows; the latter are
+judged against ``[criteria] rudder_travel_deg_per_min`` and ``rate_limited_fraction``.
+
 The last two are the steady state: when the run ends less than ``TAIL_S`` (100 s) after the
 last set-point change, the window would hold the transient, so both are NaN (``null`` in
 metrics.json) and ``not_judged`` names them with the reason (:func:`steady_state_reason`);
@@ -35,6 +49,7 @@ import numpy as np
 
 from .controllers.sensor_gate import describe as describe_sensor
 from .controllers.sensor_gate import failed_channels
+from .wave_band import WaveFilter, study_wave_filter
 
 SETTLE_BAND_DEG = 2.0
 TAIL_S = 100.0
@@ -50,13 +65,88 @@ def unwrap_deg(a):
 
 
 def heading_metrics(
-    t, psi_deg, setpoint_deg, change_times=(0.0,), band_deg: float = SETTLE_BAND_DEG, tail_s: float = TAIL_S
+    t,
+    psi_deg,
+    setpoint_deg,
+    change_times=(0.0,),
+    band_deg: float = SETTLE_BAND_DEG,
+    tail_s: float = TAIL_S,
+    wave_filter: WaveFilter | None = None,
 ) -> dict:
+    """The heading metrics of one run (module docstring), judged on the heading low-passed by
+    ``wave_filter`` (None: on the raw heading, and the ``*_raw`` figures equal the judged ones).
+
+    Parameters
+    ----------
+    t : array (s)
+    psi_deg, setpoint_deg : arrays (deg)
+        Heading and its set point.
+    change_times : sequence of float (s)
+        Set-point change times (the first is the start).
+    band_deg : float
+        Settling band (deg).
+    tail_s : float
+        Steady-state window (s).
+    wave_filter : WaveFilter, optional
+        The study's filter (:func:`~wdr_control.wave_band.study_wave_filter`).
+    """
     t = np.asarray(t, float)
-    err = wrap_deg(np.asarray(setpoint_deg) - np.asarray(psi_deg))
+    psi = np.asarray(psi_deg, float)
+    low, valid = _low_pass(t, psi, wave_filter)
+    return _window_metrics(t, psi, low, valid, np.asarray(setpoint_deg, float), change_times, band_deg, tail_s)
+
+
+def _low_pass(t, psi, wave_filter: WaveFilter | None) -> tuple[np.ndarray, np.ndarray]:
+    """The low-passed heading (deg, unwrapped then filtered) and its valid samples; without a
+    filter the raw heading, every sample valid."""
+    if wave_filter is None:
+        return psi, np.ones(len(psi), bool)
+    return wave_filter.low_pass(t, unwrap_deg(psi))
+
+
+def _window_metrics(t, psi, low, valid, sp, change_times, band_deg: float, tail_s: float) -> dict:
+    """Raw figures from the raw heading ``psi`` (every sample), judged figures from the low-passed
+    ``low`` on its ``valid`` samples, the wave-frequency yaw ``psi - low`` over the valid part of
+    the steady-state window."""
+    err = wrap_deg(sp - psi)
     dt = np.diff(t, prepend=t[0])
     iae = float(np.sum(np.abs(err) * dt))
     t_last = max([c for c in change_times if c <= t[-1]] or [t[0]])
+    raw = _figures(t, psi, sp, t_last, float(t[-1]), band_deg, tail_s)
+    judged = _figures(t[valid], low[valid], sp[valid], t_last, float(t[-1]), band_deg, tail_s) if valid.any() else {}
+    out = {"iae_deg_s": iae}
+    for key in JUDGED_METRICS:
+        out[key] = judged.get(key)
+    tail = valid & (t >= t[-1] - tail_s)
+    wave = wrap_deg(psi - low)[tail]
+    out["wave_yaw_std_deg"] = float(np.std(wave)) if len(wave) else None
+    out["wave_yaw_pp_deg"] = float(np.max(wave) - np.min(wave)) if len(wave) else None
+    for key in JUDGED_METRICS:
+        out[RAW_METRICS[key]] = raw[key]
+    reasons = {}
+    reason = steady_state_reason(float(t[-1]) - t_last, tail_s)
+    if reason:
+        reasons = dict.fromkeys(STEADY_STATE_METRICS, reason)
+        for key in STEADY_STATE_METRICS + ("wave_yaw_std_deg", "wave_yaw_pp_deg"):
+            out[key] = float("nan")
+        for key in STEADY_STATE_METRICS:
+            out[RAW_METRICS[key]] = float("nan")
+    if not (valid & (t >= t_last)).any():
+        why = "no sample after the set-point change is far enough from the record's ends for the wave filter"
+        reasons = {key: reasons.get(key, why) for key in JUDGED_METRICS}
+    elif not tail.any() and not reason:
+        why = "no sample of the steady-state window is far enough from the record's end for the wave filter"
+        reasons.update(dict.fromkeys(STEADY_STATE_METRICS, why))
+    if reasons:
+        out["not_judged"] = reasons
+    return out
+
+
+def _figures(t, psi, sp, t_last: float, t_end: float, band_deg: float, tail_s: float) -> dict:
+    """Settling, overshoot, steady error and oscillation of the heading samples ``psi`` (deg) at
+    ``t`` (s) against ``sp`` (deg) after the change at ``t_last``, the steady state over
+    ``[t_end - tail_s, t_end]``; NaN/None where no sample is left."""
+    err = wrap_deg(sp - psi)
     after = t >= t_last
     outside = np.nonzero(after & (np.abs(err) > band_deg))[0]
     if not np.any(after):
@@ -73,24 +163,32 @@ def heading_metrics(
     # either way, approaches from that side and has no overshoot until it passes the set point)
     overshoot = 0.0
     if np.any(after):
-        psi_u = unwrap_deg(np.asarray(psi_deg, float)[after])
-        target = psi_u[-1] + float(wrap_deg(np.asarray(setpoint_deg, float)[after][-1] - psi_u[-1]))
+        psi_u = unwrap_deg(psi[after])
+        target = psi_u[-1] + float(wrap_deg(sp[after][-1] - psi_u[-1]))
         e_u = target - psi_u
         sign = np.sign(e_u[0]) if e_u[0] != 0 else 1.0
         overshoot = float(max(0.0, np.max(-sign * e_u)))
-    tail = t >= t[-1] - tail_s
-    out = {
-        "iae_deg_s": iae,
+    tail = t >= t_end - tail_s
+    has_tail = bool(np.any(tail))
+    return {
         "settling_time_s": settling,
         "overshoot_deg": overshoot,
-        "steady_error_deg": float(np.mean(err[tail])),
-        "oscillation_pp_deg": float(np.max(err[tail]) - np.min(err[tail])),
+        "steady_error_deg": float(np.mean(err[tail])) if has_tail else float("nan"),
+        "oscillation_pp_deg": float(np.max(err[tail]) - np.min(err[tail])) if has_tail else float("nan"),
     }
-    reason = steady_state_reason(float(t[-1]) - t_last, tail_s)
-    if reason:
-        out["steady_error_deg"] = out["oscillation_pp_deg"] = float("nan")
-        out["not_judged"] = dict.fromkeys(STEADY_STATE_METRICS, reason)
-    return out
+
+
+#: the heading criteria's metrics, judged on the low-passed heading
+JUDGED_METRICS = ("settling_time_s", "overshoot_deg", "steady_error_deg", "oscillation_pp_deg")
+#: the same figures of the raw heading, reported beside them
+RAW_METRICS = {
+    "settling_time_s": "settling_time_raw_s",
+    "overshoot_deg": "overshoot_raw_deg",
+    "steady_error_deg": "steady_error_raw_deg",
+    "oscillation_pp_deg": "oscillation_pp_raw_deg",
+}
+#: the figures a heading metrics entry adds to the judged ones (``runs.csv`` columns at the end)
+EXTRA_METRICS = ("wave_yaw_std_deg", "wave_yaw_pp_deg") + tuple(RAW_METRICS.values())
 
 
 #: the metrics measured over the steady-state window (the last ``TAIL_S`` of a run or step)
@@ -124,12 +222,17 @@ def step_windows(change_times, t_end: float, preview_s: float = 0.0) -> list[tup
     return out
 
 
-def step_metrics(t, psi_deg, setpoint_deg, change_times=(0.0,), preview_s: float = 0.0) -> list[dict]:
+def step_metrics(
+    t, psi_deg, setpoint_deg, change_times=(0.0,), preview_s: float = 0.0, wave_filter: WaveFilter | None = None
+) -> list[dict]:
     """:func:`heading_metrics` of every set-point step over its :func:`step_windows` window
     (settling and overshoot from the change, steady error and oscillation over the last
-    ``TAIL_S`` of the window); each dict also holds ``start_s``, ``change_s``, ``end_s``."""
+    ``TAIL_S`` of the window); each dict also holds ``start_s``, ``change_s``, ``end_s``.  The
+    heading is low-passed once over the whole record (a step's window has no filter edge of its
+    own: only the record's two ends do)."""
     t = np.asarray(t, float)
     psi, sp = np.asarray(psi_deg, float), np.asarray(setpoint_deg, float)
+    low, valid = _low_pass(t, psi, wave_filter)
     out = []
     windows = step_windows(change_times, float(t[-1]), preview_s)
     for k, (start, change, end) in enumerate(windows):
@@ -138,7 +241,7 @@ def step_metrics(t, psi_deg, setpoint_deg, change_times=(0.0,), preview_s: float
         seg = (t >= start - 1e-9) & ((t <= end + 1e-9) if last else (t < end - 1e-9))
         if not np.any(seg):
             continue
-        m = heading_metrics(t[seg], psi[seg], sp[seg], (change,))
+        m = _window_metrics(t[seg], psi[seg], low[seg], valid[seg], sp[seg], (change,), SETTLE_BAND_DEG, TAIL_S)
         out.append({"start_s": start, "change_s": change, "end_s": end, **m})
     return out
 
@@ -225,13 +328,18 @@ def judge(entry: dict, criteria, lost: bool = False) -> dict:
         and not entry.get("diverged", False)
         and not entry.get("controller_error", False)
     )
+    rudder = entry.get("rudder") or {}
+    for key in criteria.ACTIVITY_NAMES:  # rudder activity: the run's figure against its bound
+        out[key] = ok(rudder.get(ACTIVITY_METRICS[key]), getattr(criteria, key))
     out = {k: bool(v) for k, v in out.items()}
     out["lost_control"] = bool(lost)
-    out["pass"] = all(out[k] for k in criteria.NAMES) and not lost
+    out["pass"] = all(out[k] for k in criteria.NAMES + criteria.ACTIVITY_NAMES) and not lost
     # a steady-state criterion no measured step fails, but some step could not measure
     unjudged = {
         k: why for k, why in _not_judged(steps).items() if all(ok(m.get(k), *limits[k]) for m in _measured(steps, k))
     }
+    for key, why in (rudder.get("not_judged") or {}).items():  # rudder activity without a steady state
+        unjudged.setdefault(key, why)
     if unjudged:
         out["not_judged"] = unjudged
     return out
@@ -268,28 +376,116 @@ def result_lost_control(res, criteria) -> bool:
     )
 
 
-def rudder_metrics(t, rudder_deg) -> dict:
+#: the rudder-activity criteria (:attr:`~wdr_control.settings.Criteria.ACTIVITY_NAMES`) and the
+#: :func:`rudder_metrics` figure each bounds (measured over the steady-state windows)
+ACTIVITY_METRICS = {
+    "rudder_travel_deg_per_min": "steady_travel_deg_per_min",
+    "rate_limited_fraction": "steady_rate_limited_fraction",
+}
+
+#: a record interval counts as rate-limited when the rudder moved at least this share of the
+#: actuator's rate limit (:func:`rudder_metrics`)
+RATE_LIMITED_SHARE = 0.99
+
+
+def rudder_metrics(t, rudder_deg, rate_limit_deg_s: float | None = None, steady=None) -> dict:
+    """Rudder activity (the servo runs on a solar budget) from the recorded rudder angle.
+
+    Parameters
+    ----------
+    t : array (s)
+    rudder_deg : array (deg)
+        The rudder angle (the actuator's output, not the command).
+    rate_limit_deg_s : float, optional
+        The actuator's rate limit (deg/s; the plant model's ``[rudder] max_rate_deg_s``); None:
+        the rate-limited fractions are None.
+    steady : list of (start, end), optional
+        The steady-state windows (s) the ``steady_*`` figures are measured over (default: the
+        whole record).  An empty list: they are None and ``not_judged`` says why.
+
+    Returns
+    -------
+    dict
+        ``max_abs_deg``, ``max_rate_deg_s`` (largest |rate| between records, deg/s),
+        ``travel_deg`` (sum of |change|, deg), ``travel_deg_per_min`` (over the record's
+        duration, deg/min), ``rate_limited_fraction`` (share of the record intervals in which
+        |rate| >= :data:`RATE_LIMITED_SHARE` x the limit), and the last two over the steady-state
+        windows: ``steady_travel_deg_per_min``, ``steady_rate_limited_fraction``.
+    """
+    t = np.asarray(t, float)
     r = np.asarray(rudder_deg, float)
-    steps = np.diff(r)
-    dts = np.diff(np.asarray(t, float))
-    return {
+    steps = np.abs(np.diff(r))
+    dts = np.diff(t)
+    rates = steps / dts if len(steps) else np.zeros(0)
+
+    def activity(mask):
+        span = float(np.sum(dts[mask]))
+        per_min = 60.0 * float(np.sum(steps[mask])) / span if span > 0 else None
+        limited = None
+        if rate_limit_deg_s is not None and np.any(mask):
+            limited = float(np.mean(rates[mask] >= RATE_LIMITED_SHARE * rate_limit_deg_s))
+        return per_min, limited
+
+    every = np.ones(len(steps), bool)
+    per_min, limited = activity(every)
+    if steady is None:
+        in_steady = every
+    else:  # a record interval belongs to a window when both its ends do
+        in_steady = np.zeros(len(steps), bool)
+        for lo, hi in steady:
+            in_steady |= (t[:-1] >= lo - 1e-9) & (t[1:] <= hi + 1e-9)
+    steady_per_min, steady_limited = activity(in_steady)
+    out = {
         "max_abs_deg": float(np.max(np.abs(r))),
-        "max_rate_deg_s": float(np.max(np.abs(steps) / dts)) if len(steps) else 0.0,
-        "travel_deg": float(np.sum(np.abs(steps))),
+        "max_rate_deg_s": float(np.max(rates)) if len(steps) else 0.0,
+        "travel_deg": float(np.sum(steps)),
+        "travel_deg_per_min": per_min if per_min is not None else 0.0,
+        "rate_limited_fraction": limited,
+        "steady_travel_deg_per_min": steady_per_min,
+        "steady_rate_limited_fraction": steady_limited,
     }
+    if not np.any(in_steady):
+        why = "no step lasts the steady-state window"
+        out["not_judged"] = dict.fromkeys(ACTIVITY_METRICS, why)
+    return out
 
 
-def result_metrics(res) -> dict:
-    """metrics.json entry of one SimResult."""
+def steady_windows(change_times, t_end: float, preview_s: float = 0.0, tail_s: float = TAIL_S) -> list:
+    """``(start, end)`` (s) of every step's steady-state window: the last ``tail_s`` of its
+    :func:`step_windows` window, for the steps that last that long after their change."""
+    return [
+        (end - tail_s, end)
+        for _, change, end in step_windows(change_times, t_end, preview_s)
+        if end - change >= tail_s - 1e-9
+    ]
+
+
+def result_metrics(res, study=None) -> dict:
+    """metrics.json entry of one SimResult.
+
+    Parameters
+    ----------
+    res : SimResult
+    study : Study, optional
+        The study it ran: its sea gives the heading criteria's wave filter
+        (:func:`~wdr_control.wave_band.study_wave_filter`) and its plant model the rudder's rate
+        limit.  None: the raw heading is judged and ``rudder.rate_limited_fraction`` is None.
+    """
     c = res.columns
     closed = res.target is not None
     ch = res.change_times or (0.0,)
+    wf = study_wave_filter(study) if study is not None else None
     out = {"target": res.target, "preview_s": res.preview_s}
     for body, col in (("float", "psi_float_deg"), ("glider", "psi_glider_deg")):
-        out[body] = heading_metrics(c["t_s"], c[col], c["setpoint_deg"], ch) if closed else None
+        out[body] = heading_metrics(c["t_s"], c[col], c["setpoint_deg"], ch, wave_filter=wf) if closed else None
         if closed and len(ch) > 1:
-            out[body]["steps"] = step_metrics(c["t_s"], c[col], c["setpoint_deg"], ch, res.window_preview_s)
-    out["rudder"] = rudder_metrics(c["t_s"], c["rudder_deg"])
+            out[body]["steps"] = step_metrics(
+                c["t_s"], c[col], c["setpoint_deg"], ch, res.window_preview_s, wave_filter=wf
+            )
+    rate = np.degrees(study.plant_model.rudder_rate_max) if study is not None else None
+    t_end = float(c["t_s"][-1]) if len(c["t_s"]) else 0.0
+    steady = steady_windows(ch, t_end, res.window_preview_s) if closed else None
+    out["rudder"] = rudder_metrics(c["t_s"], c["rudder_deg"], rate, steady)
     out["solver"] = res.solver
     out["wall_s"] = res.wall_s
     out["faults"] = res.faults
@@ -301,6 +497,7 @@ def result_metrics(res) -> dict:
     out["failed"] = run_failed(res)
     if res.messages:
         out["messages"] = list(res.messages)
+    out["wave_filter"] = wf.describe() if wf is not None else None
     return out
 
 

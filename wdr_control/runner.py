@@ -23,7 +23,7 @@ def default_out(name: str) -> Path:
 def _entry(res: SimResult, study: Study) -> dict:
     """metrics.json entry of one run, with its verdict against the study's ``[criteria]``
     (closed-loop controllers only)."""
-    entry = result_metrics(res)
+    entry = result_metrics(res, study)
     if res.target is not None:
         entry["criteria"] = judge(entry, study.criteria, result_lost_control(res, study.criteria))
     return entry

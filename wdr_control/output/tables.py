@@ -13,7 +13,10 @@ def format_rows(rows: list[tuple[str, ...]], sep: str = "  ", rule: str = "  ") 
 
 def format_table(metrics: dict) -> str:
     """Side-by-side metrics table of all controllers (float and glider headings); a steady-state
-    metric the run was too short to measure reads "not judged"."""
+    metric the run was too short to measure reads "not judged".  Settling, overshoot, steady error
+    and p-p are those judged (the heading below the wave band); the last columns give the raw
+    heading's p-p, the wave-frequency yaw (std/p-p over the steady-state window) and the rudder's
+    activity (travel per minute, share of the time at its rate limit)."""
     rows = [
         (
             "controller",
@@ -28,19 +31,29 @@ def format_table(metrics: dict) -> str:
             "max |rudder| deg",
             "solve med/p95 ms",
             "wall s",
+            "raw osc p-p deg",
+            "wave yaw std/p-p deg",
+            "rudder deg/min run/steady",
+            "rate-limited % run/steady",
         )
     ]
 
     def f(v, p=1):
         return "-" if v is None else f"{v:.{p}f}"
 
+    def pct(v):
+        return f(None if v is None else 100 * v)
+
     def steady(h, key):  # a steady-state metric the run was too short to measure (metrics.not_judged)
-        return "not judged" if h and key in (h.get("not_judged") or {}) else f(h and h[key], 2)
+        if h and key.replace("_raw", "") in (h.get("not_judged") or {}):
+            return "not judged"
+        return f(h and h.get(key), 2)
 
     for name, m in metrics["controllers"].items():
         for body in ("float", "glider"):
             h = m.get(body)
             s = m.get("solver")
+            r = m.get("rudder") or {}
             rows.append(
                 (
                     name if body == "float" else "",
@@ -55,6 +68,16 @@ def format_table(metrics: dict) -> str:
                     f(m["rudder"]["max_abs_deg"]) if body == "float" else "",
                     (f"{s['median_ms']:.1f}/{s['p95_ms']:.1f}" if s else "-") if body == "float" else "",
                     f(m["wall_s"], 2) if body == "float" else "",
+                    steady(h, "oscillation_pp_raw_deg"),
+                    "not judged"
+                    if h and "oscillation_pp_deg" in (h.get("not_judged") or {})
+                    else f"{f(h and h.get('wave_yaw_std_deg'), 2)}/{f(h and h.get('wave_yaw_pp_deg'), 2)}",
+                    f"{f(r.get('travel_deg_per_min'))}/{f(r.get('steady_travel_deg_per_min'))}"
+                    if body == "float"
+                    else "",
+                    f"{pct(r.get('rate_limited_fraction'))}/{pct(r.get('steady_rate_limited_fraction'))}"
+                    if body == "float"
+                    else "",
                 )
             )
     return format_rows(rows)
@@ -69,7 +92,9 @@ def describe_criteria(criteria) -> str:
         f"{c.overshoot_deg:g} deg, |steady error| <= {c.steady_error_deg:g} deg and oscillation <= "
         f"{c.oscillation_pp_deg:g} deg p-p over the last 100 s, failed solves and invalid sensor samples <= "
         f"{c.max_failure_fraction * 100:g} %, control not lost (|error| > {c.lost_control_error_deg:g} deg for "
-        f"> {c.lost_control_duration_s:g} s, from {c.lost_control_grace_s:g} s after a change)"
+        f"> {c.lost_control_duration_s:g} s, from {c.lost_control_grace_s:g} s after a change), rudder travel <= "
+        f"{c.rudder_travel_deg_per_min:g} deg/min and at its rate limit <= {c.rate_limited_fraction * 100:g} % of "
+        "the time; heading judged below the wave band (docs/sweep.md)"
     )
 
 

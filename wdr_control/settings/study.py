@@ -175,9 +175,15 @@ class Criteria:
     lost_control_error_deg: float = 20.0  #: lost control: |error| above this ...
     lost_control_duration_s: float = 60.0  #: ... for longer than this ...
     lost_control_grace_s: float = 120.0  #: ... once this long after a set-point change has passed
+    #: rudder activity: total rudder travel over the run's duration (deg/min) ...
+    rudder_travel_deg_per_min: float = 60.0
+    #: ... and the share of the time the rudder moves at its rate limit (docs/sweep.md "Criteria")
+    rate_limited_fraction: float = 0.1
 
     #: the criteria that give a column each (``lost_control`` is reported separately)
     NAMES = ("settling_time_s", "overshoot_deg", "steady_error_deg", "oscillation_pp_deg", "max_failure_fraction")
+    #: the rudder-activity criteria (their columns follow every other column of ``runs.csv``)
+    ACTIVITY_NAMES = ("rudder_travel_deg_per_min", "rate_limited_fraction")
 
 
 def read_criteria(r: TableReader | None) -> Criteria:
@@ -194,6 +200,10 @@ def read_criteria(r: TableReader | None) -> Criteria:
         lost_control_error_deg=r.number("lost_control_error_deg", d.lost_control_error_deg, positive=True, unit="deg"),
         lost_control_duration_s=r.number("lost_control_duration_s", d.lost_control_duration_s, positive=True, unit="s"),
         lost_control_grace_s=r.number("lost_control_grace_s", d.lost_control_grace_s, nonnegative=True, unit="s"),
+        rudder_travel_deg_per_min=r.number(
+            "rudder_travel_deg_per_min", d.rudder_travel_deg_per_min, positive=True, unit="deg/min"
+        ),
+        rate_limited_fraction=r.number("rate_limited_fraction", d.rate_limited_fraction, min=0.0, max=1.0),
     )
     r.finish()
     return c

@@ -31,7 +31,14 @@ from ..settings import load_study
 from ..settings.sweep_file import SweepSpec
 from .engines import ENGINES, default_workers, max_workers, run_dask, run_inline, run_local
 from .scenarios import base_document, case_document, scenario_values
-from .worker import CRITERIA_COLUMNS, MACHINE_COLUMNS, METRIC_COLUMNS, REACH_COLUMNS, UMBILICAL_COLUMNS
+from .worker import (
+    CRITERIA_COLUMNS,
+    CRITERIA_EXTRA_COLUMNS,
+    MACHINE_COLUMNS,
+    METRIC_COLUMNS,
+    REACH_COLUMNS,
+    UMBILICAL_COLUMNS,
+)
 
 #: test hook: stop (as if by Ctrl-C) after this many scenarios were written
 STOP_AFTER_ENV = "WDR_CONTROL_SWEEP_STOP_AFTER"
@@ -49,6 +56,7 @@ def columns(spec: SweepSpec) -> list[str]:
     """The ``runs.csv`` header."""
     cols = ["scenario", "controller", *[v.key for v in spec.vary], *METRIC_COLUMNS, *CRITERIA_COLUMNS]
     cols += ["pass", "lost_control", *REACH_COLUMNS, "error", "study", "builds", "worker", *UMBILICAL_COLUMNS]
+    cols += [*CRITERIA_EXTRA_COLUMNS]
     return cols
 
 
@@ -501,6 +509,31 @@ def iae_of(row: dict[str, Any]) -> float | None:
     return row.get(f"{body}.iae_deg_s")
 
 
+#: the rudder-activity criteria's ``runs.csv`` columns
+ACTIVITY_COLUMNS = tuple(c for c in CRITERIA_EXTRA_COLUMNS if c.startswith("ok."))
+#: summary.json figures quoted as percentiles per controller: (key, runs.csv column; ``{body}``:
+#: the controlled body)
+SPREAD_FIGURES = (
+    ("rudder_travel_deg_per_min", "rudder.travel_deg_per_min"),
+    ("rate_limited_fraction", "rudder.rate_limited_fraction"),
+    ("steady_rudder_travel_deg_per_min", "rudder.steady_travel_deg_per_min"),
+    ("steady_rate_limited_fraction", "rudder.steady_rate_limited_fraction"),
+    ("wave_yaw_pp_deg", "{body}.wave_yaw_pp_deg"),
+)
+
+
+def _target_value(row: dict[str, Any], col: str) -> Any:
+    """A row's ``col``, ``{body}`` standing for its controlled body."""
+    return row.get(col.format(body=row.get("target") or "float"))
+
+
+def _percentiles(values: list[Any]) -> dict[str, float | None]:
+    """p50, p90, max of the numbers among ``values`` (None: none)."""
+    x = np.array([v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)], float)
+    x = x[np.isfinite(x)]
+    return {q: float(np.percentile(x, p)) if len(x) else None for q, p in (("p50", 50), ("p90", 90), ("max", 100))}
+
+
 def summarise(spec: SweepSpec, rows: list[dict[str, Any]], controllers: list[str], criteria=None) -> dict:
     """``summary.json``: per controller runs, pass rate, lost control, IAE percentiles, the 5
     worst scenarios (each pointing to its case file)."""
@@ -539,13 +572,15 @@ def summarise(spec: SweepSpec, rows: list[dict[str, Any]], controllers: list[str
             "lost_control": sum(bool(r["lost_control"]) for r in rs),
             "lost_control_rate": sum(bool(r["lost_control"]) for r in rs) / n if n else None,
             "errors": sum(bool(r.get("error")) for r in rs),
-            "criteria_met": {c: sum(bool(r.get(c)) for r in rs) for c in CRITERIA_COLUMNS},
+            "criteria_met": {c: sum(bool(r.get(c)) for r in rs) for c in CRITERIA_COLUMNS + ACTIVITY_COLUMNS},
             # judged by the same criteria, counted over the scenarios the plant allows
             "reachable_runs": len(reachable),
             "passed_where_reachable": sum(bool(r["pass"]) for r in reachable),
             "lost_control_not_forced": sum(bool(r["lost_control"]) for r in not_forced),
             "iae_deg_s": {"p50": pct(50), "p90": pct(90), "max": pct(100)},
             "worst": worst,
+            # the rudder's activity and the controlled heading's wave-frequency yaw (percentiles over the runs)
+            **{key: _percentiles([_target_value(r, col) for r in rs]) for key, col in SPREAD_FIGURES},
         }
     first_rows = list({r["scenario"]: r for r in rows}.values())  # a scenario's rows share its builds
     builds = Counter(b for r in first_rows for b in (r.get("builds") or "").split())

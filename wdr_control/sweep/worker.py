@@ -16,7 +16,7 @@ from typing import Any
 
 from ..controllers.registry import stats_fields
 from ..errors import ControllerError, SimulationError
-from ..metrics import judge, result_lost_control, result_metrics
+from ..metrics import EXTRA_METRICS, judge, result_lost_control, result_metrics
 from ..numerics import compile_cache
 from ..reach import constant_rudder_reach
 from ..settings import Criteria, load_study
@@ -39,6 +39,15 @@ METRIC_COLUMNS = (
 #: the umbilical's figures of the metrics.json entry (``min_tension_n``, ``slack_fraction``): one
 #: column each, at the end of ``runs.csv`` (after every other column, so none moves)
 UMBILICAL_COLUMNS = ("min_tension_n", "slack_fraction")
+#: the heading criteria's companions (the wave-frequency yaw, the raw heading's figures, the wave
+#: filter's corner), the rudder's activity and its criteria: one column each, after every other
+#: column of ``runs.csv`` (appended, so none moves)
+CRITERIA_EXTRA_COLUMNS = (
+    tuple(f"{b}.{m}" for b in ("float", "glider") for m in EXTRA_METRICS)
+    + ("wave_filter.corner_rads", "rudder.travel_deg_per_min", "rudder.rate_limited_fraction")
+    + ("rudder.steady_travel_deg_per_min", "rudder.steady_rate_limited_fraction")
+    + tuple(f"ok.{c}" for c in Criteria.ACTIVITY_NAMES)
+)
 #: columns that measure the machine, not the controller (left out when results are compared)
 TIMING_COLUMNS = ("wall_s",) + tuple(f"solver.{f.name}" for f in _STATS if f.machine)
 CRITERIA_COLUMNS = tuple(f"ok.{c}" for c in Criteria.NAMES)
@@ -56,11 +65,16 @@ REACH_COLUMNS = (
 )
 
 
+#: the metrics.json figures :func:`flatten` reads (the ``ok.*`` columns come from the verdict)
+FLAT_COLUMNS = METRIC_COLUMNS + UMBILICAL_COLUMNS + tuple(c for c in CRITERIA_EXTRA_COLUMNS if not c.startswith("ok."))
+
+
 def flatten(entry: dict) -> dict[str, Any]:
-    """A metrics.json controller entry as ``{column: scalar}`` (:data:`METRIC_COLUMNS` and
-    :data:`UMBILICAL_COLUMNS`)."""
+    """A metrics.json controller entry as ``{column: scalar}`` (:data:`FLAT_COLUMNS`: the
+    :data:`METRIC_COLUMNS`, :data:`UMBILICAL_COLUMNS` and the figures of
+    :data:`CRITERIA_EXTRA_COLUMNS`)."""
     row: dict[str, Any] = {}
-    for col in METRIC_COLUMNS + UMBILICAL_COLUMNS:
+    for col in FLAT_COLUMNS:
         head, _, tail = col.partition(".")
         v = entry.get(head)
         if tail:
@@ -118,7 +132,7 @@ def _run_controllers(path: Path, allow_plugins: bool) -> tuple[list[dict[str, An
         ctl = make_controller(spec, study, allow_plugins)
         try:
             res = simulate(study, ctl)  # its time series do not outlive this loop
-            entry = result_metrics(res)
+            entry = result_metrics(res, study)
             lost = result_lost_control(res, study.criteria)
             error = ""
         except ControllerError as exc:  # the controller raised: a failed run, not a lost vehicle
@@ -129,7 +143,7 @@ def _run_controllers(path: Path, allow_plugins: bool) -> tuple[list[dict[str, An
             lost, error = True, str(exc)
         row = {"controller": spec.name, **flatten(entry)}
         verdict = judge(entry, study.criteria, lost)
-        row.update({f"ok.{c}": verdict[c] for c in Criteria.NAMES})
+        row.update({f"ok.{c}": verdict[c] for c in Criteria.NAMES + Criteria.ACTIVITY_NAMES})
         row["pass"] = verdict["pass"]
         row["lost_control"] = verdict["lost_control"]
         row["error"] = error
