@@ -172,7 +172,18 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--quick", action="store_true", help=f"the criteria's grid points only, {QUICK_S:g} s runs")
     ap.add_argument("--no-json", action="store_true", help="print only")
+    ap.add_argument(
+        "--orbital-table",
+        action="store_true",
+        help="only measure the wave-averaged model's [hydro] averaged_orbital_ratio_table on the plant "
+        "and print it as a model-file line",
+    )
     a = ap.parse_args(argv)
+    if a.orbital_table:
+        rows = pc.orbital_ratio_table(a.vehicle)
+        cells = ", ".join(f"[{lam:g}, {w:.3f}, {g:.3f}]" for lam, w, g in rows)
+        print(f"averaged_orbital_ratio_table = [{cells}]")
+        return 0
     duration = a.duration or (QUICK_S if a.quick else pc.DURATION_S)
     drift = a.drift_duration or (QUICK_DRIFT_S if a.quick else pc.DRIFT_DURATION_S)
     results = measure(a.vehicle, duration, drift, a.quick)

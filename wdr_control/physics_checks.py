@@ -512,3 +512,51 @@ def _criterion(name: str, value: float | None, op: str, limit: float) -> dict[st
     ok = {"<": lambda v: v < limit, "<=": lambda v: v <= limit, ">=": lambda v: v >= limit}[op]
     met = None if value is None or not math.isfinite(value) else bool(ok(value))
     return {"name": name, "value": value, "op": op, "limit": limit, "met": met}
+
+
+# -- calibration of the wave-averaged model -----------------------------------------------
+
+#: Wave lengths (m) of the shipped ``[hydro] averaged_orbital_ratio_table``.
+ORBITAL_TABLE_LENGTHS_M = (4.0, 5.0, 6.5, 8.0, 10.0, 12.0, 16.0, 20.0, 25.0)
+
+
+def orbital_ratio_table(
+    vehicle: str | Path | None = None,
+    lengths_m: Iterable[float] = ORBITAL_TABLE_LENGTHS_M,
+    height_m: float = REFERENCE_H_M,
+    duration_s: float = 400.0,
+    tail_s: float = 200.0,
+) -> list[list[float]]:
+    """The wave-averaged model's ``[hydro] averaged_orbital_ratio_table`` measured on the
+    plant of ``vehicle``: per wave length, the float's relative surge-flow amplitude over the
+    surface orbital velocity amplitude ``a omega``, ``sqrt(2) std(u_F_rel) / (a omega)`` over
+    the last ``tail_s`` of a straight run from rest (rudder 0, heading 0) of ``duration_s``,
+    with the waves (travelling toward the heading) and against them (docs/model.md, "The sea
+    as the heading controller sees it").  Rows ``[length_m, r_with, r_against]``."""
+    from types import SimpleNamespace
+
+    from .model import OUT_IX, make_env
+    from .plant.compiled_plant import Plant
+    from .settings.model_file import load_model_file
+
+    P = load_model_file(vehicle or shipped_file("models", "ocean_rambler"))
+    block = 200
+    n_blocks, n_tail = int(round(duration_s / (block * DT_S))), int(round(tail_s / (block * DT_S)))
+    plant = Plant.get(P, "resolved", DT_S)
+    rows = []
+    for lam in lengths_m:
+        k = 2 * math.pi / lam
+        amp_orbital = height_m / 2 * math.sqrt(sea.GRAVITY * k)
+        row = [float(lam)]
+        for direction in (0.0, math.pi):
+            env = make_env(P, SimpleNamespace(height_m=height_m, length_m=lam, direction_rad=direction), None)
+            stepper = plant.stepper(block, env)
+            stepper.xa[:] = plant.initial(np.zeros(12))
+            flow = []
+            for b in range(n_blocks):
+                stepper.advance(0.0)
+                if b >= n_blocks - n_tail:
+                    flow.append(plant.outputs_over(stepper.traj, env)[OUT_IX["u_F_rel"], :])
+            row.append(float(math.sqrt(2) * np.std(np.concatenate(flow)) / amp_orbital))
+        rows.append(row)
+    return rows
