@@ -155,3 +155,12 @@ config = "pid_paper"
     assert np.all(before == before[0]) and np.all(after == after[0])
     assert math.isclose(before[0], 30.0) and math.isclose(after[0], 60.0)
     assert math.isclose(t[-1], study.duration_s)
+
+
+def test_plant_blocks_are_shared_by_controller_periods():
+    """A 1-s controller steps the plant in two compiled 10-step calls, as a 0.5-s controller
+    does (one compiled block per sea size; the same RK4 steps in the same order)."""
+    from wdr_control.simulation import block_steps
+
+    assert block_steps(10) == 10 and block_steps(20) == 10 and block_steps(40) == 10
+    assert block_steps(7) == 7 and block_steps(15) == 5 and block_steps(1) == 1

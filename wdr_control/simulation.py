@@ -297,7 +297,8 @@ def simulate(
     noise = noise_scales(sens) * draw_noise(sens, rng, n_blocks)
 
     traj = np.empty((NXA, n_blocks * n + 1))
-    plant_loop = plant.stepper(n, env_true)
+    sub = block_steps(n)  # plant steps per compiled call; n // sub calls per controller sample
+    plant_loop = plant.stepper(sub, env_true)
     xa = plant_loop.xa  # advanced in place by plant_loop.advance
     xa[:] = plant.initial(initial_state(study))
     traj[:, 0] = xa
@@ -326,8 +327,9 @@ def simulate(
                 arr = logs[key] = np.full(n_blocks, np.nan)
             arr[k] = val
         interrupts.check()  # a Ctrl-C that compiled code turned into a failed evaluation
-        plant_loop.advance(cmd)
-        traj[:, 1 + k * n : 1 + (k + 1) * n] = plant_loop.traj
+        for j in range(k * n, (k + 1) * n, sub):
+            plant_loop.advance(cmd)
+            traj[:, 1 + j : 1 + j + sub] = plant_loop.traj
         y = plant_loop.y  # read by the next sample's measure, before the next advance
         if not all(map(math.isfinite, xa.tolist())):
             raise SimulationError(
@@ -452,6 +454,19 @@ def _sensor_messages(name: str, faults: dict[str, int], channels: dict[str, int]
 #: 5 kB per record of a 100-component sea (1 GB at 3600 s); in calls of this many columns the
 #: buffers stay at a few MB whatever the duration.
 OUTPUT_CHUNK = 1024
+
+
+#: The most plant steps one compiled call makes (:func:`block_steps`).
+BLOCK_MAX_STEPS = 10
+
+
+def block_steps(n: int) -> int:
+    """Plant steps per compiled call for a controller sample of ``n`` steps: the largest
+    divisor of ``n`` up to :data:`BLOCK_MAX_STEPS`.  Controllers at 0.5 s and at 1 s (10 and 20
+    steps of 0.05 s) then share one compiled block: an irregular sea's block takes minutes to
+    compile, once per size.  The steps are the same RK4 steps in the same order, so the
+    trajectory is the same whatever the block size."""
+    return max(d for d in range(1, min(n, BLOCK_MAX_STEPS) + 1) if n % d == 0)
 
 
 def outputs_in_chunks(plant: Plant, traj: np.ndarray, idx: np.ndarray, env: np.ndarray) -> np.ndarray:
