@@ -257,7 +257,10 @@ def make_controller(spec: ControllerSpec, study: Study, allow_plugins: bool = Tr
 
 
 def simulate(
-    study: Study, spec: ControllerSpec | Controller, progress: Callable[[float], None] | None = None
+    study: Study,
+    spec: ControllerSpec | Controller,
+    progress: Callable[[float], None] | None = None,
+    xa0: np.ndarray | None = None,
 ) -> SimResult:
     """Run one controller of a study on the wave-resolved plant from t = 0 to ``duration_s``.
 
@@ -270,6 +273,9 @@ def simulate(
         A ``[[controllers]]`` entry of the study, or a controller built for it.
     progress : callable, optional
         Called with the fraction done (0..1) about every 5 %.
+    xa0 : array, optional
+        The plant's augmented initial state (NXA, SI/rad; a replay's logged state); default:
+        the study's ``[initial]``, at rest with the rudder at 0.
 
     Returns
     -------
@@ -299,7 +305,7 @@ def simulate(
     traj = np.empty((NXA, n_blocks * n + 1))
     plant_loop = plant.stepper(n, env_true)
     xa = plant_loop.xa  # advanced in place by plant_loop.advance
-    xa[:] = plant.initial(initial_state(study))
+    xa[:] = plant.initial(initial_state(study)) if xa0 is None else xa0
     traj[:, 0] = xa
     y = np.asarray(plant.outputs_at(xa, env_true)).ravel()
     cmds = np.empty(n_blocks)
