@@ -1,5 +1,5 @@
 """Run one study: every ``[[controllers]]`` entry on the wave-resolved plant, metrics, and the
-results folder (``metrics.json``, one CSV per controller, PNG plots)."""
+results folder (``metrics.json``, one CSV per controller, figures, ``report.html``)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from .errors import ConfigError
 from .metrics import judge, result_lost_control, result_metrics
 from .output.folders import check_out_dir, staged_dir
 from .output.plots import plot_study
+from .output.run_report import write_run_report
 from .output.writers import clean_nan, write_csv, write_json
 from .settings import Study
 from .simulation import SimResult, make_controller, simulate
@@ -36,6 +37,7 @@ def run_study(
     log: Callable[[str], None] = print,
     progress: Callable[[str], Callable[[float], None] | None] | None = None,
     allow_plugins: bool = True,
+    fmt: str = "png",
 ) -> tuple[dict, Path, list[SimResult]]:
     """Run every controller of a study and write its results folder.
 
@@ -45,13 +47,15 @@ def run_study(
     out : path, optional
         Results folder (default ``results/<study name>``); written atomically at the end.
     plots : bool
-        Write the PNG plots.
+        Write the figures.
     log : callable
         Receives one line of text per event.
     progress : callable, optional
         ``progress(controller_name)`` returns a callback ``f(fraction)`` (or None).
     allow_plugins : bool
         False refuses ``type = "python"`` controllers (they run code from the study).
+    fmt : "png", "pdf" or "svg"
+        Format of the figures (the HTML report ``report.html`` embeds them).
 
     Returns
     -------
@@ -74,6 +78,7 @@ def run_study(
         for r in results:
             write_csv(tmp / f"{r.controller}.csv", r.columns)
         write_json(tmp / "metrics.json", metrics)
-        if plots:
-            plot_study(results, tmp, study.name)
+        periods = {c.name: float(c.period_s) for c in ctls}
+        figs = plot_study(results, tmp, study.name, study, metrics, periods, fmt, embed=True) if plots else None
+        write_run_report(tmp, study, metrics, figs)
     return metrics, out, results

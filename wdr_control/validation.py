@@ -30,6 +30,9 @@ class Check:
     ok: bool
     #: "calibration" (a closure coefficient was tuned to it, docs/model.md) or "prediction"
     role: str = "calibration"
+    #: the accepted band of the model's value (``lo <= model <= hi``; the figures draw it)
+    lo: float = -math.inf
+    hi: float = math.inf
 
     def row(self):
         m = "-" if self.model is None else f"{self.model:.3f}"
@@ -45,6 +48,8 @@ def _band(name, paper, value, lo, hi, tol_text) -> Check:
         tol_text,
         bool(value is not None and lo <= value <= hi),
         role,
+        float(lo),
+        float(hi),
     )
 
 

@@ -7,6 +7,8 @@ import sys
 import time
 from collections.abc import Callable
 
+from ..output.figures import FORMATS
+
 STUDY_HELP = (
     "study TOML file, or the name of a study in ./studies/ or shipped with the package "
     "(default: 'default', the paper scenario)"
@@ -114,3 +116,13 @@ def quiet_logger(args: argparse.Namespace) -> Callable[..., None]:
             log(*a)
 
     return quiet
+
+
+def add_format(p: argparse.ArgumentParser) -> None:
+    """``--format png|pdf|svg``: the figures' format (PNG raster, PDF and SVG vector)."""
+    p.add_argument(
+        "--format",
+        choices=FORMATS,
+        default=FORMATS[0],
+        help="format of the figures: png (raster, default), pdf or svg (vector); report.html embeds them",
+    )

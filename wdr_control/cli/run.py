@@ -10,7 +10,7 @@ from ..output.folders import results_folder
 from ..output.tables import describe_criteria, format_table, format_verdicts
 from ..runner import default_out, run_study
 from ..settings import Criteria, find_study, load_study
-from .common import add_command, add_quiet, progress, quiet_logger
+from .common import add_command, add_format, add_quiet, progress, quiet_logger
 
 
 def add_parser(sub) -> None:
@@ -24,11 +24,12 @@ def add_parser(sub) -> None:
         f"defaults, those of the shipped sweep: {describe_criteria(Criteria()).replace('%', '%%')}; a run "
         "ending less than 100 s after its last set-point change is not judged on the steady state); write "
         "DIR/metrics.json, "
-        "DIR/<controller>.csv (rows every record_dt_s, default 0.1 s; angles in degrees) and PNG plots.",
+        "DIR/<controller>.csv (rows every record_dt_s, default 0.1 s; angles in degrees), figures (--format) and "
+        "DIR/report.html (tables and figures in one self-contained file).",
         outputs=(
             "results folder (default: results/<study name>/)",
             "print metrics.json alone on stdout (progress on stderr)",
-            "skip the PNG plots",
+            "skip the figures",
         ),
     )
     r.add_argument(
@@ -43,6 +44,7 @@ def add_parser(sub) -> None:
         "one (e.g. for a CI job); open-loop entries are not judged",
     )
     add_quiet(r, "no progress line on stderr")
+    add_format(r)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -57,6 +59,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             log=log,
             progress=lambda name: progress(name, quiet),
             allow_plugins=not args.no_plugins,
+            fmt=args.format,
         )
     if args.json:
         print(json.dumps(metrics, indent=2))
@@ -72,7 +75,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(
                 f"\nresults written to {out}/ (metrics.json, one CSV per controller"
-                f"{', PNG plots' if not args.no_plots else ''})"
+                f"{f', {args.format.upper()} figures' if not args.no_plots else ''}, report.html)"
             )
     failed = [n for n, m in metrics["controllers"].items() if m["failed"]]
     if failed:

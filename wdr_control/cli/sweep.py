@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..output.tables import format_rows
+from ..output.tables import format_rows, sweep_rows
 from ..settings.sweep_file import find_sweep, load_sweep, refuse_plugins
 from ..sweep import run_sweep
 from ..sweep.engines import ENGINES, default_workers, max_workers
-from .common import add_force, add_quiet, quiet_logger
+from .common import add_force, add_format, add_quiet, quiet_logger
 
 
 def add_parser(sub) -> None:
@@ -21,7 +21,8 @@ def add_parser(sub) -> None:
         "them against [criteria] (settling time s, overshoot deg, steady error deg, oscillation p-p deg, solver "
         "failure fraction) and write DIR/runs.csv (one row per scenario x controller, appended as each "
         "scenario finishes), DIR/cases/<scenario>.toml (complete studies: `wdr-control run` reproduces a row), "
-        "DIR/summary.json and PNG plots; print pass rate, lost control and IAE (deg s) p50/p90 per controller, and "
+        "DIR/summary.json, figures (--format) and DIR/report.html; print pass rate, lost control and IAE (deg s) "
+        "p50/p90 per controller, and "
         "the scenarios no controller can settle or keep in control (constant-rudder reach on the true plant). "
         "Ctrl-C exits 130 (SIGTERM: 143) and keeps the finished rows; --resume runs the rest.",
     )
@@ -61,7 +62,8 @@ def add_parser(sub) -> None:
         "results/<sweep name>-seed<N>/)",
     )
     p.add_argument("--json", action="store_true", help="print summary.json alone on stdout (progress on stderr)")
-    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    add_format(p)
     add_quiet(p, "no progress bar on stderr")
     p.add_argument(
         "--no-plugins",
@@ -111,6 +113,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         dashboard=args.dashboard,
         resume_options=("--no-plugins",) if args.no_plugins else (),
         allow_plugins=not args.no_plugins,
+        fmt=args.format,
     )
     if args.json:
         print(json.dumps(res.summary, indent=2))
@@ -122,7 +125,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return 0
     print(
         f"\n{res.summary['finished']} scenarios in {res.summary['wall_s']:.0f} s; results in {res.out}/ "
-        "(runs.csv, summary.json, cases/" + (", pass_fail.png, iae.png" if not args.no_plots else "") + ")"
+        "(runs.csv, summary.json, cases/, report.html"
+        + (f", {args.format.upper()} figures" if not args.no_plots else "")
+        + ")"
     )
     return 0
 
@@ -151,29 +156,4 @@ def format_reach(summary: dict) -> str:
 def format_table(summary: dict) -> str:
     """Per controller: runs, pass rate (all runs, and where the plant allows settling), lost
     control (all, and where the plant does not force it), IAE p50/p90/max (deg s)."""
-    head = ("controller", "preview s", "runs", "pass rate", "pass where reachable", "lost control", "lost not forced")
-    rows = [head + ("IAE p50 deg s", "IAE p90 deg s", "IAE max deg s")]
-
-    def f(v, p=0):
-        return "-" if v is None else f"{v:.{p}f}"
-
-    reach = summary.get("reach") or {}
-    # no scenario assessed by the reach instrument (set-point schedules): its two columns are "-"
-    unassessed = bool(reach.get("not_assessed")) and len(reach["not_assessed"]) >= summary.get("scenarios", 0)
-    for name, c in summary["controllers"].items():
-        i = c["iae_deg_s"]
-        rows.append(
-            (
-                name,
-                f(c.get("preview_s") or 0.0),
-                str(c["runs"]),
-                "-" if c["pass_rate"] is None else f"{c['pass_rate'] * 100:.0f} %",
-                "-" if unassessed else f"{c.get('passed_where_reachable', '-')} of {c.get('reachable_runs', '-')}",
-                f"{c['lost_control']} ({f((c['lost_control_rate'] or 0) * 100)} %)",
-                "-" if unassessed else str(c.get("lost_control_not_forced", "-")),
-                f(i["p50"]),
-                f(i["p90"]),
-                f(i["max"]),
-            )
-        )
-    return format_rows(rows)
+    return format_rows(sweep_rows(summary))

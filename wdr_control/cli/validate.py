@@ -6,22 +6,24 @@ import argparse
 import json
 
 from ..output.folders import check_out_dir, staged_dir
+from ..output.run_report import write_validation_report
 from ..output.tables import format_rows
 from ..output.validation_plots import plot_validation
 from ..output.writers import clean_nan, write_json
 from ..runner import default_out
 from ..validation import run_validation
-from .common import add_command, logger
+from .common import add_command, add_format, logger
 
 
 def add_parser(sub) -> None:
-    add_command(
+    p = add_command(
         sub,
         "validate",
         cmd_validate,
         help="reproduce the paper's Section 4 and compare (exit 1 if out of tolerance)",
         description="Run the paper's cases (the shipped studies/paper_*.toml), print "
-        "'quantity | paper | model | tolerance | ok', write figures like Figs. 4-12 and validation.json.",
+        "'quantity | paper | model | tolerance | ok', write figures like Figs. 4-12 (the paper's values and "
+        "accepted bands drawn), validation.json and report.html (table and figures in one file).",
         outputs=(
             "figures folder (default: results/validation/)",
             "print the validation JSON alone on stdout",
@@ -29,6 +31,7 @@ def add_parser(sub) -> None:
         ),
         study=False,
     )
+    add_format(p)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -38,10 +41,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     report = clean_nan(val.report)
     with staged_dir(out) as tmp:
         write_json(tmp / "validation.json", report)
+        figs = None
         if not args.no_plots:
             r = val.runs
-            files = plot_validation(tmp, r["longitudinal"], r["longitudinal_study"], r["steering"], r["pid"])
-            log(f"figures written to {out}/ ({', '.join(f.name for f in files)})")
+            figs = plot_validation(
+                tmp, r["longitudinal"], r["longitudinal_study"], r["steering"], r["pid"], val.checks, args.format, True
+            )
+            log(f"figures written to {out}/ ({', '.join(f.name for f in figs.paths)})")
+        write_validation_report(tmp, val.checks, val.ok, figs)
     if args.json:
         print(json.dumps(report, indent=2))
     else:

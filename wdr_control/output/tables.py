@@ -14,6 +14,11 @@ def format_rows(rows: list[tuple[str, ...]], sep: str = "  ", rule: str = "  ") 
 def format_table(metrics: dict) -> str:
     """Side-by-side metrics table of all controllers (float and glider headings); a steady-state
     metric the run was too short to measure reads "not judged"."""
+    return format_rows(metrics_rows(metrics))
+
+
+def metrics_rows(metrics: dict) -> list[tuple[str, ...]]:
+    """The rows of :func:`format_table` (the first is the header)."""
     rows = [
         (
             "controller",
@@ -57,7 +62,7 @@ def format_table(metrics: dict) -> str:
                     f(m["wall_s"], 2) if body == "float" else "",
                 )
             )
-    return format_rows(rows)
+    return rows
 
 
 def describe_criteria(criteria) -> str:
@@ -90,20 +95,64 @@ def format_verdicts(metrics: dict) -> str:
     """One line per controller: its verdict against the criteria (metrics.json ``criteria``),
     the criteria it failed, and those it could not judge with the reason."""
     lines = []
+    for name, word, failed, unjudged in verdict_rows(metrics)[1:]:
+        if word == "-":
+            lines.append(f"  {name}: not judged (open loop)")
+            continue
+        text = f"  {name}: {word}"
+        if failed:
+            text += f" (failed: {failed})"
+        if unjudged:
+            text += f" (not judged: {unjudged})"
+        lines.append(text)
+    return "\n".join(lines)
+
+
+def verdict_rows(metrics: dict) -> list[tuple[str, str, str, str]]:
+    """(controller, verdict, criteria failed, criteria not judged: why) per controller, after
+    a header row; an open-loop entry's verdict is ``-``."""
+    rows = [("controller", "verdict", "failed", "not judged")]
     for name, m in metrics["controllers"].items():
         v = m.get("criteria")
         if not v:
-            lines.append(f"  {name}: not judged (open loop)")
+            rows.append((name, "-", "", ""))
             continue
         unjudged = v.get("not_judged") or {}
         failed = [k for k, ok in v.items() if ok is False and k not in ("pass", "lost_control") and k not in unjudged]
         if v.get("lost_control"):
             failed.append("lost control")
-        text = f"  {name}: {verdict_word(v)}"
-        if failed:
-            text += f" (failed: {', '.join(failed)})"
-        if unjudged:
-            why = "; ".join(dict.fromkeys(unjudged.values()))
-            text += f" (not judged: {', '.join(unjudged)}: {why})"
-        lines.append(text)
-    return "\n".join(lines)
+        why = f"{', '.join(unjudged)}: {'; '.join(dict.fromkeys(unjudged.values()))}" if unjudged else ""
+        rows.append((name, verdict_word(v), ", ".join(failed), why))
+    return rows
+
+
+def sweep_rows(summary: dict) -> list[tuple[str, ...]]:
+    """Per controller of a sweep's summary.json: runs, pass rate (all runs, and where the plant
+    allows settling), lost control (all, and where the plant does not force it), IAE
+    p50/p90/max (deg s); the first row is the header."""
+    head = ("controller", "preview s", "runs", "pass rate", "pass where reachable", "lost control", "lost not forced")
+    rows = [head + ("IAE p50 deg s", "IAE p90 deg s", "IAE max deg s")]
+
+    def f(v, p=0):
+        return "-" if v is None else f"{v:.{p}f}"
+
+    reach = summary.get("reach") or {}
+    # no scenario assessed by the reach instrument (set-point schedules): its two columns are "-"
+    unassessed = bool(reach.get("not_assessed")) and len(reach["not_assessed"]) >= summary.get("scenarios", 0)
+    for name, c in summary["controllers"].items():
+        i = c["iae_deg_s"]
+        rows.append(
+            (
+                name,
+                f(c.get("preview_s") or 0.0),
+                str(c["runs"]),
+                "-" if c["pass_rate"] is None else f"{c['pass_rate'] * 100:.0f} %",
+                "-" if unassessed else f"{c.get('passed_where_reachable', '-')} of {c.get('reachable_runs', '-')}",
+                f"{c['lost_control']} ({f((c['lost_control_rate'] or 0) * 100)} %)",
+                "-" if unassessed else str(c.get("lost_control_not_forced", "-")),
+                f(i["p50"]),
+                f(i["p90"]),
+                f(i["max"]),
+            )
+        )
+    return rows

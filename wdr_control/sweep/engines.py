@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -171,7 +172,7 @@ def run_dask(
         client = Client(cluster, security=cluster.security)
         task = _dask_case
     if dashboard and client.dashboard_link:
-        print(f"Dask dashboard: {client.dashboard_link}")
+        print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)  # stdout may carry --json
     futures = {}
     queue = iter(jobs)
     try:

@@ -275,6 +275,7 @@ def run_sweep(
     dashboard: bool = False,
     resume_options: tuple[str, ...] = (),
     allow_plugins: bool = True,
+    fmt: str = "png",
 ) -> SweepResult:
     """Run (or resume) a sweep and write its folder.
 
@@ -306,6 +307,8 @@ def run_sweep(
         The local Dask cluster serves its dashboard on 127.0.0.1:8787.
     resume_options : tuple of str
         Options the printed resume command repeats (e.g. ``("--no-plugins",)``).
+    fmt : "png", "pdf" or "svg"
+        Format of the figures (``report.html`` embeds them).
 
     Raises
     ------
@@ -323,7 +326,7 @@ def run_sweep(
         raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
     where = _Engine(engine, workers, given_workers, scheduler, dashboard, allow_plugins)
     with results_folder(out if out else Path("results") / spec.name, "sweep", force) as held:
-        return _run_sweep(spec, held, where, resume, plots, log, progress, controllers, resume_options)
+        return _run_sweep(spec, held, where, resume, (plots, fmt), log, progress, controllers, resume_options)
 
 
 @dataclass(frozen=True)
@@ -442,11 +445,11 @@ def _run_sweep(spec, out, where: _Engine, resume, plots, log, progress, controll
     criteria_case = out / "cases" / "0.toml"
     if not criteria_case.is_file():
         criteria_case = prepare_case(spec, base, out, 0)
-    summary = summarise(spec, rows, controllers, load_study(criteria_case).criteria)
+    criteria = load_study(criteria_case).criteria
+    summary = summarise(spec, rows, controllers, criteria)
     summary.update(engine=engine, workers=workers if not scheduler else None, wall_s=wall, ran=ran)
     names = ["summary.json"]
-    if plots:
-        names += _plots(rows, spec, controllers, out)
+    names += _plots(rows, spec, controllers, out, plots, clean_nan(summary), criteria)
     record_files(out, names)
     write_text(out, "summary.json", _json(clean_nan(summary)))
     return SweepResult(summary, out, rows, ran)
@@ -457,14 +460,21 @@ def _json(obj) -> str:
     return json.dumps(obj, indent=2, allow_nan=False, default=_json_default) + "\n"
 
 
-def _plots(rows, spec, controllers, out: Path) -> list[str]:
-    """The plots, drawn into a private folder inside ``out`` and moved in (never written
-    through a link at their names)."""
-    from ..output.sweep_plots import plot_sweep
+def _plots(rows, spec, controllers, out: Path, plots: tuple[bool, str], summary, criteria) -> list[str]:
+    """The figures (``plots``: whether, and their format) and ``report.html``, drawn into a
+    private folder inside ``out`` and moved in (never written through a link at their names)."""
+    from ..output.sweep_plots import plot_sweep, setpoint_steps
+    from ..output.sweep_report import write_sweep_report
 
     tmp = Path(tempfile.mkdtemp(prefix=".plots-", dir=out))
     try:
-        names = [p.name for p in plot_sweep(rows, spec, controllers, influential_keys(rows, spec), tmp)]
+        steps = setpoint_steps(out / "cases", [r["scenario"] for r in rows])
+        figs = None
+        if plots[0]:
+            keys = influential_keys(rows, spec)
+            figs = plot_sweep(rows, spec, controllers, keys, tmp, plots[1], embed=True, steps=steps)
+        report = write_sweep_report(tmp, spec, summary, rows, controllers, steps, criteria, figs)
+        names = [p.name for p in (figs.paths if figs else [])] + [report.name]
         for n in names:
             os.replace(tmp / n, out / n)
         return names
