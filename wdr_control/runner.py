@@ -47,7 +47,7 @@ def run_study(
     out : path, optional
         Results folder (default ``results/<study name>``); written atomically at the end.
     plots : bool
-        Write the figures.
+        Write the figures and ``report.html``.
     log : callable
         Receives one line of text per event.
     progress : callable, optional
@@ -79,6 +79,7 @@ def run_study(
             write_csv(tmp / f"{r.controller}.csv", r.columns)
         write_json(tmp / "metrics.json", metrics)
         periods = {c.name: float(c.period_s) for c in ctls}
-        figs = plot_study(results, tmp, study.name, study, metrics, periods, fmt, embed=True) if plots else None
-        write_run_report(tmp, study, metrics, figs)
+        if plots:  # the report goes with the figures (--no-plots: neither)
+            figs = plot_study(results, tmp, study.name, study, metrics, periods, fmt, embed=True)
+            write_run_report(tmp, study, metrics, figs)
     return metrics, out, results

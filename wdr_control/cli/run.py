@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
         outputs=(
             "results folder (default: results/<study name>/)",
             "print metrics.json alone on stdout (progress on stderr)",
-            "skip the figures",
+            "skip the figures and report.html",
         ),
     )
     r.add_argument(
@@ -75,7 +75,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(
                 f"\nresults written to {out}/ (metrics.json, one CSV per controller"
-                f"{f', {args.format.upper()} figures' if not args.no_plots else ''}, report.html)"
+                f"{f', {args.format.upper()} figures, report.html' if not args.no_plots else ''})"
             )
     failed = [n for n, m in metrics["controllers"].items() if m["failed"]]
     if failed:

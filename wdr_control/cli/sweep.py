@@ -62,7 +62,7 @@ def add_parser(sub) -> None:
         "results/<sweep name>-seed<N>/)",
     )
     p.add_argument("--json", action="store_true", help="print summary.json alone on stdout (progress on stderr)")
-    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures and report.html")
     add_format(p)
     add_quiet(p, "no progress bar on stderr")
     p.add_argument(
@@ -125,8 +125,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         return 0
     print(
         f"\n{res.summary['finished']} scenarios in {res.summary['wall_s']:.0f} s; results in {res.out}/ "
-        "(runs.csv, summary.json, cases/, report.html"
-        + (f", {args.format.upper()} figures" if not args.no_plots else "")
+        "(runs.csv, summary.json, cases/"
+        + (f", {args.format.upper()} figures, report.html" if not args.no_plots else "")
         + ")"
     )
     return 0

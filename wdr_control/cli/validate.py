@@ -27,7 +27,7 @@ def add_parser(sub) -> None:
         outputs=(
             "figures folder (default: results/validation/)",
             "print the validation JSON alone on stdout",
-            "skip the figures",
+            "skip the figures and report.html",
         ),
         study=False,
     )
@@ -41,14 +41,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
     report = clean_nan(val.report)
     with staged_dir(out) as tmp:
         write_json(tmp / "validation.json", report)
-        figs = None
-        if not args.no_plots:
+        if not args.no_plots:  # the figures and report.html
             r = val.runs
             figs = plot_validation(
                 tmp, r["longitudinal"], r["longitudinal_study"], r["steering"], r["pid"], val.checks, args.format, True
             )
             log(f"figures written to {out}/ ({', '.join(f.name for f in figs.paths)})")
-        write_validation_report(tmp, val.checks, val.ok, figs)
+            write_validation_report(tmp, val.checks, val.ok, figs)
     if args.json:
         print(json.dumps(report, indent=2))
     else:

@@ -449,7 +449,8 @@ def _run_sweep(spec, out, where: _Engine, resume, plots, log, progress, controll
     summary = summarise(spec, rows, controllers, criteria)
     summary.update(engine=engine, workers=workers if not scheduler else None, wall_s=wall, ran=ran)
     names = ["summary.json"]
-    names += _plots(rows, spec, controllers, out, plots, clean_nan(summary), criteria)
+    if plots[0]:  # the figures and report.html
+        names += _plots(rows, spec, controllers, out, plots[1], clean_nan(summary), criteria)
     record_files(out, names)
     write_text(out, "summary.json", _json(clean_nan(summary)))
     return SweepResult(summary, out, rows, ran)
@@ -460,8 +461,8 @@ def _json(obj) -> str:
     return json.dumps(obj, indent=2, allow_nan=False, default=_json_default) + "\n"
 
 
-def _plots(rows, spec, controllers, out: Path, plots: tuple[bool, str], summary, criteria) -> list[str]:
-    """The figures (``plots``: whether, and their format) and ``report.html``, drawn into a
+def _plots(rows, spec, controllers, out: Path, fmt: str, summary, criteria) -> list[str]:
+    """The figures (in ``fmt``) and ``report.html``, drawn into a
     private folder inside ``out`` and moved in (never written through a link at their names)."""
     from ..output.sweep_plots import plot_sweep, setpoint_steps
     from ..output.sweep_report import write_sweep_report
@@ -469,12 +470,9 @@ def _plots(rows, spec, controllers, out: Path, plots: tuple[bool, str], summary,
     tmp = Path(tempfile.mkdtemp(prefix=".plots-", dir=out))
     try:
         steps = setpoint_steps(out / "cases", [r["scenario"] for r in rows])
-        figs = None
-        if plots[0]:
-            keys = influential_keys(rows, spec)
-            figs = plot_sweep(rows, spec, controllers, keys, tmp, plots[1], embed=True, steps=steps)
+        figs = plot_sweep(rows, spec, controllers, influential_keys(rows, spec), tmp, fmt, embed=True, steps=steps)
         report = write_sweep_report(tmp, spec, summary, rows, controllers, steps, criteria, figs)
-        names = [p.name for p in (figs.paths if figs else [])] + [report.name]
+        names = [p.name for p in figs.paths] + [report.name]
         for n in names:
             os.replace(tmp / n, out / n)
         return names
