@@ -60,13 +60,23 @@ def test_run_writes_results_and_json(tmp_path, capsys):
         "steady_error_deg",
         "oscillation_pp_deg",
         "not_judged",  # 60 s: shorter than the 100 s steady-state window
+        # beside the judged figures (the heading below the wave band): the raw heading's and the
+        # wave-frequency yaw (docs/sweep.md)
+        "settling_time_raw_s",
+        "overshoot_raw_deg",
+        "steady_error_raw_deg",
+        "oscillation_pp_raw_deg",
+        "wave_yaw_std_deg",
+        "wave_yaw_pp_deg",
     }
     assert pid["float"]["steady_error_deg"] is None and set(pid["float"]["not_judged"]) == {
         "steady_error_deg",
         "oscillation_pp_deg",
     }
     assert not pid["criteria"]["pass"] and "steady_error_deg" in pid["criteria"]["not_judged"]
-    assert set(pid["rudder"]) == {"max_abs_deg", "max_rate_deg_s", "travel_deg"}
+    assert {"max_abs_deg", "max_rate_deg_s", "travel_deg", "travel_deg_per_min", "rate_limited_fraction"} <= set(
+        pid["rudder"]
+    )
     assert pid["solver"] is None and pid["wall_s"] > 0
     ol = m["controllers"]["rudder-steps"]
     assert ol["target"] is None and ol["float"] is None

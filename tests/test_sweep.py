@@ -152,7 +152,8 @@ def test_case_file_reproduces_its_row(reference, tmp_path, capsys):
             if k != "not_judged":  # the reason a short run has no steady state: metrics.json only
                 assert row[f"{body}.{k}"] == v, (body, k)
     for k, v in m["rudder"].items():
-        assert row[f"rudder.{k}"] == v
+        if k != "not_judged":
+            assert row[f"rudder.{k}"] == v
 
 
 def test_scenarios_depend_only_on_seed_and_index(sweep_file):
