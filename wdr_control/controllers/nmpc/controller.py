@@ -52,7 +52,7 @@ __all__ = ["NMPC", "NMPCStats", "SafeController", "PlanStatus", "STATE_ENVELOPE"
 
 SOLVERS = ("rti", "rti-qrqp", "ipopt")
 QP_SOLVERS = ("daqp", "qpoases")
-ESTIMATORS = ("ekf", "oracle")
+ESTIMATORS = ("ekf", "oracle", "current-oracle")
 SAFE_CONTROLLERS = {"lqi": LQI}
 #: the safe LQI's structure settings (docs/nmpc.md, "Safe controller")
 SAFE_STRUCTURE = {"integrator_band_deg": 180.0, "reference_bandwidth_rad_s": 0.0}
@@ -144,7 +144,7 @@ class NMPC(Controller):
             substeps=self.ekf_substeps,
             functions=(
                 memo.ekf_functions(P, self.period_s, self.ekf_substeps, self.use_compile)
-                if self.estimator_kind == "ekf"
+                if self.estimator_kind in ("ekf", "current-oracle")
                 else None
             ),
         )
