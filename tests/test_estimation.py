@@ -219,9 +219,10 @@ def test_predict_equals_ad_of_the_expanded_period(pred, substeps):
         zo, F = old(z, d, cmd, pred.env_nominal)
         zo, F = np.array(zo).ravel(), np.array(F)
         assert np.abs(F[:10, :10] - np.eye(10)).max() > 1e-3  # a real transition, not the identity
-        zn, Pn = new(z, d, cmd, pred.env_nominal, P, Qd)
+        zn, Pn, Fn = new(z, d, cmd, pred.env_nominal, P, Qd)
         assert _rel(np.array(zn).ravel(), zo) < 1e-12
         assert _rel(Pn, F @ P @ F.T + Qd) < 1e-10
+        assert _rel(Fn, F) < 1e-10  # the transition itself (the wave filter's cross-covariance uses it)
 
 
 def test_update_equals_numpy_joseph_form(pred):

@@ -42,6 +42,13 @@ assumed, at most ``max_noise_ratio`` times it): a noisier compass, gyro or GPS t
 or the wave-frequency motion the averaged model does not predict, is then filtered instead of
 steered.
 
+With ``wave_filter`` (and waves in the study's sea) the filter also carries the float's and
+the glider's wave-frequency yaw, two oscillators appended to ``z``
+(:mod:`~wdr_control.estimation.wave_states`): the compasses and gyros measure the
+low-frequency state plus them, and the estimate the controller plans from
+(:meth:`CurrentEKF.estimate`) is the low-frequency part only.  Without it (or in calm water)
+the filter is exactly the one above.
+
 A sample some of whose sensors the controller found invalid (not finite, out of range: the
 controller's :class:`~wdr_control.controllers.sensor_gate.SensorGate`) is passed with those
 channels named (``invalid``, :data:`MEAS_CHANNELS`): the update uses the valid channels only
@@ -56,6 +63,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import scipy.linalg as sla
 
 from ..model import ENV_IX
 from ..numerics.compile_cache import compile_function
@@ -70,6 +78,8 @@ from .ekf_functions import (
     update_function,
 )
 from .prediction import RIX, PredictionModel, reduce_state
+from .wave_model import for_sea
+from .wave_states import NWAVE, WaveStates
 
 NZ = Z.size
 IX = Z.xr  # the reduced state in z
@@ -173,6 +183,9 @@ class EKFSettings:
     adapt_noise: bool = True  # estimate the measurement noise from the innovations (never below the assumed)
     noise_window_s: float = 60.0  # s, time constant of the innovation statistics
     max_noise_ratio: float = 5.0  # the estimated noise std is at most this times the assumed
+    wave_filter: bool = False  # carry the wave-frequency yaw of both bodies (wave_states.py; calm water: off)
+    wave_filter_damping: float = 0.2  # zeta of the wave yaw oscillators
+    wave_yaw_std: float = math.radians(1.0)  # rad, stationary std of the wave yaw (both bodies)
 
 
 #: RK4 steps per period of the EKF's prediction (the NMPC raises it in a fast sea)
@@ -184,7 +197,7 @@ def ekf_functions(
 ) -> tuple[ca.Function, ca.Function, ca.Function]:
     """The filter's functions (compiled to C when ``compile``; module ``ekf_functions``): the
     prediction over ``period_s`` s in ``substeps`` RK4 steps (``ekf_predict``: z, P -> z, F P F'
-    + Qd), the innovation (``ekf_innovation``) and the all-channels update (``ekf_update``);
+    + Qd, F), the innovation (``ekf_innovation``) and the all-channels update (``ekf_update``);
     they depend on the design model of ``pred`` only (not on its ``env_nominal``)."""
     functions = (
         predict_function(pred, float(period_s), substeps),
@@ -222,14 +235,16 @@ class CurrentEKF:
         # preallocated buffers of the functions (CasADi buffer calls, no conversions; flat
         # column-major as CasADi stores matrices, with (NZ, NZ) Fortran-order views)
         self._zb, self._Pb = np.zeros(NZ), np.zeros(NZ * NZ)  # z, P in
-        self._zp, self._Pp = np.zeros(NZ), np.zeros(NZ * NZ)  # predicted z, P
+        self._zp, self._Pp, self._Fb = np.zeros(NZ), np.zeros(NZ * NZ), np.zeros(NZ * NZ)  # predicted z, P; F
         self._zu, self._Pu = np.zeros(NZ), np.zeros(NZ * NZ)  # updated z, P
         self._deltab, self._cmdb = np.zeros(1), np.zeros(1)  # rudder angle at the last sample, command
         self._envb, self._Qdb, self._yb = self.env.copy(), np.zeros(NZ * NZ), np.zeros(NY)
         self._rudderb = np.zeros(1)  # the measured rudder angle of the update
         self._nu, self._H, self._hph, self._Rb = np.zeros(NY), np.zeros(NY * NZ), np.zeros(NY), np.zeros(NY * NY)
         self._predict = _Bound(
-            predict, (self._zb, self._deltab, self._cmdb, self._envb, self._Pb, self._Qdb), (self._zp, self._Pp)
+            predict,
+            (self._zb, self._deltab, self._cmdb, self._envb, self._Pb, self._Qdb),
+            (self._zp, self._Pp, self._Fb),
         )
         self._innovation = _Bound(
             innovation, (self._zb, self._Pb, self._yb, self._rudderb, self._envb), (self._nu, self._H, self._hph)
@@ -249,8 +264,14 @@ class CurrentEKF:
         self.R_used = self.R.copy()
         self._nu_prev: np.ndarray | None = None
         self._nu_var = np.diag(self.R).copy()
-        self.z = np.zeros(NZ)
-        self.P = np.eye(NZ)
+        s = self.s
+        wave = for_sea(self.env, s.wave_filter_damping, s.wave_yaw_std) if s.wave_filter else None
+        #: the wave-frequency states (None: no wave filter, or calm water)
+        self.wave = WaveStates(wave, self.Ts, NZ, NY) if wave is not None else None
+        #: length of the filter's state: z, and the wave states after it
+        self.n = NZ + (NWAVE if self.wave is not None else 0)
+        self.z = np.zeros(self.n)
+        self.P = np.eye(self.n)
         self._delta_prev = 0.0
 
     def _q(self) -> np.ndarray:
@@ -266,7 +287,7 @@ class CurrentEKF:
             self.R_used = self.R.copy()
             self._nu_prev = None
             self._nu_var = np.diag(self.R).copy()
-        z = np.zeros(NZ)
+        z = np.zeros(self.n)
         z[RIX["psi_F"]], z[RIX["psi_G"]] = meas.psi_float, meas.psi_glider
         z[RIX["r_F"]], z[RIX["r_G"]] = meas.r_float, meas.r_glider
         z[RIX["u"]] = math.hypot(meas.float_vn, meas.float_ve)
@@ -274,6 +295,8 @@ class CurrentEKF:
         self.z = z
         p0 = np.array(Z.per_entry(self.s, "initial"))  # initial standard deviations, from the blocks
         self.P = np.diag(p0**2)
+        if self.wave is not None:
+            self.P = sla.block_diag(self.P, self.wave.initial_covariance())
         self._delta_prev = meas.rudder
         self._update(meas, invalid)
 
@@ -309,31 +332,38 @@ class CurrentEKF:
             self._nu_prev = None
             if not keep:
                 return
-        self._zb[:], self._envb[:] = self.z, self.env
-        np.copyto(_fortran(self._Pb), self.P)
+        self._zb[:], self._envb[:] = self.z[:NZ], self.env
+        np.copyto(_fortran(self._Pb), self.P[:NZ, :NZ])
         self._yb[:] = y
         self._rudderb[0] = meas.rudder
-        self._innovation()  # nu, H, diag(H P H')
-        if keep is None:
+        self._innovation()  # nu, H, diag(H P H') of z
+        H = self._H.reshape((NY, NZ), order="F")
+        if self.wave is not None:  # of the full state: z and the wave states
+            nu, H, hph = self.wave.innovation(self.z, self.P, self._nu, H)
+            if keep is None and self.s.adapt_noise:
+                self._adapt(nu, hph)
+            self._update_channels(keep if keep is not None else list(range(NY)), nu, H)
+        elif keep is None:
             if self.s.adapt_noise:
                 self._adapt(self._nu.copy(), self._hph.copy())
             self._Rb[:] = self.R_used.ravel(order="F")
             self._update_all()
             self.z, self.P = self._zu.copy(), _fortran(self._Pu).copy()
         else:
-            self._update_channels(keep)
+            self._update_channels(keep, self._nu, H)
         self._bound()
 
-    def _update_channels(self, keep: list[int]) -> None:
-        """The update with the channels ``keep`` only (numpy), from the innovation buffers."""
-        H = self._H.reshape((NY, NZ), order="F")[keep]
-        nu = self._nu[keep]
+    def _update_channels(self, keep: list[int], nu: np.ndarray, H: np.ndarray) -> None:
+        """The update (numpy) with the channels ``keep`` of the innovation ``nu`` and its
+        Jacobian ``H`` (NY x the state's length)."""
+        H = H[keep]
+        nu = nu[keep]
         HPH = H @ self.P @ H.T
         R = self.R_used[np.ix_(keep, keep)]
         S = HPH + R
         K = np.linalg.solve(S, H @ self.P).T
         self.z = self.z + K @ nu
-        I_KH = np.eye(NZ) - K @ H
+        I_KH = np.eye(self.n) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
         self.P = 0.5 * (self.P + self.P.T)
 
@@ -371,12 +401,15 @@ class CurrentEKF:
         (but for its ``invalid`` channels, :data:`MEAS_CHANNELS`).  A non-finite prediction or
         update restarts the filter from ``meas`` (keeping the disturbance estimates)."""
         z_old, P_old = self.z, self.P  # replaced below, never changed in place
-        self._zb[:], self._envb[:] = self.z, self.env
-        np.copyto(_fortran(self._Pb), self.P)
+        self._zb[:], self._envb[:] = self.z[:NZ], self.env
+        np.copyto(_fortran(self._Pb), self.P[:NZ, :NZ])
         np.copyto(_fortran(self._Qdb), self._Qd)
         self._deltab[0], self._cmdb[0] = self._delta_prev, cmd_prev
-        self._predict()  # z, F P F' + Qd
-        self.z, self.P = self._zp.copy(), _fortran(self._Pp).copy()
+        self._predict()  # z, F P F' + Qd, F
+        if self.wave is None:
+            self.z, self.P = self._zp.copy(), _fortran(self._Pp).copy()
+        else:
+            self.z, self.P = self.wave.predict(z_old, P_old, self._zp, _fortran(self._Pp), _fortran(self._Fb))
         if np.isfinite(self.z).all() and np.isfinite(self.P).all():
             self._update(meas, invalid)
         if not (np.isfinite(self.z).all() and np.isfinite(self.P).all()):

@@ -79,9 +79,11 @@ def stage_function(pred: PredictionModel) -> ca.Function:
 
 
 def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> ca.Function:
-    """MX ``(z, delta, cmd, env, P, Qd) -> (z_next, P_next)``: the prediction over
+    """MX ``(z, delta, cmd, env, P, Qd) -> (z_next, P_next, F)``: the prediction over
     ``period_s`` (s) in ``substeps`` RK4 steps from the rudder angle ``delta`` toward the
-    command ``cmd`` (rad) and ``P_next = F P F' + Qd`` (see the module docstring)."""
+    command ``cmd`` (rad), ``P_next = F P F' + Qd`` (see the module docstring) and the
+    transition Jacobian ``F`` itself (the wave filter's cross-covariance needs it,
+    :mod:`~wdr_control.estimation.wave_states`)."""
     stage = stage_function(pred)
     ne = len(pred.env_nominal)
     z0, delta, cmd = ca.MX.sym("z", NZ), ca.MX.sym("delta"), ca.MX.sym("cmd")
@@ -105,9 +107,9 @@ def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> c
     return ca.Function(
         "ekf_predict",
         [z0, delta, cmd, env, P, Qd],
-        [ca.vertcat(X[:, 0], w), ca.densify(P_next)],
+        [ca.vertcat(X[:, 0], w), ca.densify(P_next), ca.densify(F)],
         ["z", "delta", "cmd", "env", "P", "Qd"],
-        ["z_next", "P_next"],
+        ["z_next", "P_next", "F"],
     )
 
 

@@ -17,10 +17,16 @@ sub-table              key                     alias (flat)         unit        
 
 and likewise ``[ekf.yaw_bias]`` (rad/s^2), ``[ekf.current_share]``, ``[ekf.rudder_gain_error]``,
 ``[ekf.float_yaw_error]`` and ``[ekf.sensors]`` (:data:`SPEC` is the full list).
+
+The wave filter (:mod:`wdr_control.estimation.wave_states`) is ``[ekf.waves]``: ``filter``
+(alias ``wave_filter``, true/false), ``damping`` (alias ``wave_filter_damping``, zeta, > 0 .. 1)
+and ``yaw_std_deg`` (alias ``wave_yaw_std_deg``: the stationary std of the wave yaw in
+**degrees**, > 0 .. 30; the filter holds it in radians, ``EKFSettings.wave_yaw_std``).
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from ...estimation import EKFSettings
@@ -81,9 +87,16 @@ SPEC: dict[str, dict[str, Key]] = {
         "noise_window_s": Key("noise_window_s", "s", max=1e5, positive=True),
         "max_noise_ratio": Key("max_noise_ratio", "", min=1.0, max=100.0),
     },
+    "waves": {
+        "damping": Key("wave_filter_damping", "", max=1.0, positive=True),
+    },
 }
 #: boolean keys: sub-table -> {key: EKFSettings field}
-FLAGS = {"sensors": {"adapt_noise": "adapt_noise"}}
+FLAGS = {"sensors": {"adapt_noise": "adapt_noise"}, "waves": {"filter": "wave_filter"}}
+#: keys in degrees: sub-table -> {key: (flat alias, EKFSettings field in radians, max in degrees)}
+DEGREES = {"waves": {"yaw_std_deg": ("wave_yaw_std_deg", "wave_yaw_std", 30.0)}}
+#: flat aliases that are not the field's name
+ALIASES = {"waves": {"filter": "wave_filter", "damping": "wave_filter_damping"}}
 
 
 def read_ekf_settings(r: TableReader) -> EKFSettings:
@@ -92,15 +105,19 @@ def read_ekf_settings(r: TableReader) -> EKFSettings:
     er = r.table("ekf")
     if er is None:
         return ekf
-    for table in SPEC.keys() | FLAGS.keys():
-        spec, flags = SPEC.get(table, {}), FLAGS.get(table, {})
-        k = RuleKeys(er, table, {**{n: key.field for n, key in spec.items()}, **flags})
+    for table in sorted(SPEC.keys() | FLAGS.keys()):
+        spec, flags, degrees = SPEC.get(table, {}), FLAGS.get(table, {}), DEGREES.get(table, {})
+        aliases = {**{n: key.field for n, key in spec.items()}, **flags, **{n: d[0] for n, d in degrees.items()}}
+        k = RuleKeys(er, table, {**aliases, **ALIASES.get(table, {})})
         for name, key in spec.items():
             bound = {"positive": True} if key.positive else {"min": key.min}
             value = k.number(name, getattr(ekf, key.field), max=key.max, unit=key.unit, **bound)
             setattr(ekf, key.field, value)
         for name, field in flags.items():
             setattr(ekf, field, k.boolean(name, getattr(ekf, field)))
+        for name, (_, field, max_deg) in degrees.items():
+            value = k.number(name, math.degrees(getattr(ekf, field)), positive=True, max=max_deg, unit="deg")
+            setattr(ekf, field, math.radians(value))
         k.finish()
     er.finish()
     return ekf
