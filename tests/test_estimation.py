@@ -265,8 +265,10 @@ def test_prediction_code_is_small(pred):
 def test_step_equals_the_old_filter(pred, invalid):
     """Two steps of the (uncompiled) filter from a random state give the old filter's state,
     covariance and noise estimate: predict by AD of the period, ``F P F' + Qd``, the numpy
-    update with the noise adaptation (all channels valid), or the valid channels only."""
-    ekf, ref = CurrentEKF(pred, 1.0, compile=False), CurrentEKF(pred, 1.0, compile=False)
+    update with the noise adaptation (all channels valid), or the valid channels only (the
+    filter without wave states; with them: tests/test_wave_filter.py)."""
+    off = EKFSettings(wave_filter=False)
+    ekf, ref = CurrentEKF(pred, 1.0, off, compile=False), CurrentEKF(pred, 1.0, off, compile=False)
     old, meas_fn = _old_predict(pred, 1.0, 4), _old_meas(pred)
     rng = np.random.default_rng(6)
     z, d, cmd, P = _random_point(rng)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from wdr_control.controllers.base import Measurement
 from wdr_control.estimation import CurrentEKF, EKFSettings
 from wdr_control.estimation.ekf import NZ
 from wdr_control.estimation.prediction import RIX
@@ -162,3 +163,55 @@ def test_in_calm_water_the_filter_has_no_states():
     P = shipped_model()
     ekf = CurrentEKF(PredictionModel(P, make_env(P, None, None)), 1.0, EKFSettings(wave_filter=True))
     assert ekf.wave is None and ekf.z.size == NZ
+
+
+@pytest.mark.parametrize("invalid", [(), ("psi_float", "r_glider")])
+def test_the_wave_filter_is_one_ekf_on_the_longer_state(wavy_pred, invalid):
+    """Two steps from a random 21-state point give the numbers of one EKF written out on
+    ``[z, x_wF, x_wF', x_wG, x_wG']``: transition ``blkdiag(F, Phi)`` (``F`` by AD of the
+    period), noise ``blkdiag(Qd, Q)``, measurement ``h(z) + H_w w`` with ``H_w`` the ones of
+    psi_F, r_F, psi_G, r_G, the Joseph update with the noise adaptation (or the valid channels)."""
+    import scipy.linalg as sla
+
+    from wdr_control.estimation import MEAS_CHANNELS
+    from wdr_control.estimation.wave_model import for_sea
+
+    from .test_estimation import _old_meas, _old_predict, _random_point
+
+    pred = wavy_pred
+    settings = EKFSettings(wave_filter=True, wave_yaw_std=math.radians(0.5))
+    ekf, ref = CurrentEKF(pred, 1.0, settings, compile=False), CurrentEKF(pred, 1.0, settings, compile=False)
+    old, meas_fn = _old_predict(pred, 1.0, 4), _old_meas(pred)
+    Phi, Q = for_sea(pred.env_nominal, 0.2, math.radians(0.5)).discrete(1.0)
+    Phi4, Q4 = sla.block_diag(Phi, Phi), sla.block_diag(Q, Q)
+    Hw = np.zeros((6, 4))
+    Hw[0, 0] = Hw[2, 1] = Hw[1, 2] = Hw[3, 3] = 1.0  # psi_F, r_F, psi_G, r_G
+    rng = np.random.default_rng(7)
+    z17, d, cmd, P = _random_point(rng, 21)
+    z = np.concatenate([z17[:17], rng.normal(0.0, 0.01, 4)])
+    for f in (ekf, ref):
+        f.z, f.P, f._delta_prev = z.copy(), P.copy(), d
+    for k in range(2):
+        y = np.array(meas_fn(ref.z[:17], d, pred.env_nominal)[0]).ravel() + Hw @ ref.z[17:]
+        y = y + rng.normal(0.0, 0.01, 6)
+        ekf.step(Measurement(float(k), *y[:4], y[4], y[5], d, np.zeros(12), np.zeros(8)), cmd, invalid)
+        zp, F = old(ref.z[:17], d, cmd, ref.env)
+        Ff = sla.block_diag(np.array(F), Phi4)
+        zr = np.concatenate([np.array(zp).ravel(), Phi4 @ ref.z[17:]])
+        Pr = Ff @ ref.P @ Ff.T + sla.block_diag(ref._Qd, Q4)
+        keep = [i for i, c in enumerate(MEAS_CHANNELS) if c not in invalid]
+        yh, H = (np.array(a) for a in meas_fn(zr[:17], d, ref.env))
+        H = np.hstack([H, Hw])
+        nu = y - yh.ravel() - Hw @ zr[17:]
+        if invalid:
+            ref._nu_prev = None
+        else:
+            ref._adapt(nu, np.diag(H @ Pr @ H.T))
+        nu, H, R = nu[keep], H[keep], ref.R_used[np.ix_(keep, keep)]
+        K = np.linalg.solve(H @ Pr @ H.T + R, H @ Pr).T
+        I_KH = np.eye(21) - K @ H
+        ref.z, ref.P = zr + K @ nu, I_KH @ Pr @ I_KH.T + K @ R @ K.T
+        ref.P = 0.5 * (ref.P + ref.P.T)
+        ref._bound()
+        for a, b in ((ekf.z, ref.z), (ekf.P, ref.P), (ekf.R_used, ref.R_used)):
+            assert np.max(np.abs(a - b)) / np.max(np.abs(b)) < 1e-10

@@ -183,9 +183,9 @@ class EKFSettings:
     adapt_noise: bool = True  # estimate the measurement noise from the innovations (never below the assumed)
     noise_window_s: float = 60.0  # s, time constant of the innovation statistics
     max_noise_ratio: float = 5.0  # the estimated noise std is at most this times the assumed
-    wave_filter: bool = False  # carry the wave-frequency yaw of both bodies (wave_states.py; calm water: off)
+    wave_filter: bool = True  # carry the wave-frequency yaw of both bodies (wave_states.py; calm water: none)
     wave_filter_damping: float = 0.2  # zeta of the wave yaw oscillators
-    wave_yaw_std: float = math.radians(1.0)  # rad, stationary std of the wave yaw (both bodies)
+    wave_yaw_std: float = math.radians(0.3)  # rad, stationary std of the wave yaw (both bodies)
 
 
 #: RK4 steps per period of the EKF's prediction (the NMPC raises it in a fast sea)
@@ -194,18 +194,20 @@ EKF_SUBSTEPS = 4
 
 def ekf_functions(
     pred: PredictionModel, period_s: float, substeps: int = EKF_SUBSTEPS, compile: bool = True
-) -> tuple[ca.Function, ca.Function, ca.Function]:
+) -> tuple[ca.Function, ca.Function, ca.Function, ca.Function]:
     """The filter's functions (compiled to C when ``compile``; module ``ekf_functions``): the
     prediction over ``period_s`` s in ``substeps`` RK4 steps (``ekf_predict``: z, P -> z, F P F'
-    + Qd, F), the innovation (``ekf_innovation``) and the all-channels update (``ekf_update``);
-    they depend on the design model of ``pred`` only (not on its ``env_nominal``)."""
+    + Qd, F), the innovation (``ekf_innovation``) and the all-channels update (``ekf_update``;
+    ``ekf_update_wave``: of the state with the wave filter's states); they depend on the design
+    model of ``pred`` only (not on its ``env_nominal``)."""
     functions = (
         predict_function(pred, float(period_s), substeps),
         innovation_function(measurement_function(pred)),
         update_function(),
+        update_function(NZ + NWAVE, "ekf_update_wave"),
     )
     # -O1 for the prediction: about 3 s of gcc CPU; -O2 builds twice as long for 15 % faster code
-    opts = ("-O1", "-O2", "-O2")
+    opts = ("-O1", "-O2", "-O2", "-O2")
     return tuple(
         (compile_function(f, opt=fast_flags(o)) if compile else f) for f, o in zip(functions, opts, strict=True)
     )
@@ -225,13 +227,13 @@ class CurrentEKF:
         settings: EKFSettings | None = None,
         substeps: int = EKF_SUBSTEPS,
         compile: bool = True,
-        functions: tuple[ca.Function, ca.Function, ca.Function] | None = None,
+        functions: tuple[ca.Function, ca.Function, ca.Function, ca.Function] | None = None,
     ):
         self.pred = pred
         self.Ts = float(period_s)
         self.s = settings or EKFSettings()
         self.env = np.asarray(pred.env_nominal, float)
-        predict, innovation, update = functions or ekf_functions(pred, self.Ts, substeps, compile)
+        predict, innovation, update, update_wave = functions or ekf_functions(pred, self.Ts, substeps, compile)
         # preallocated buffers of the functions (CasADi buffer calls, no conversions; flat
         # column-major as CasADi stores matrices, with (NZ, NZ) Fortran-order views)
         self._zb, self._Pb = np.zeros(NZ), np.zeros(NZ * NZ)  # z, P in
@@ -273,6 +275,13 @@ class CurrentEKF:
         self.z = np.zeros(self.n)
         self.P = np.eye(self.n)
         self._delta_prev = 0.0
+        if self.wave is not None:  # the all-channels update of the longer state, on its own buffers
+            n = self.n
+            self._wz, self._wP, self._wnu, self._wH = np.zeros(n), np.zeros(n * n), np.zeros(NY), np.zeros(NY * n)
+            self._wzu, self._wPu = np.zeros(n), np.zeros(n * n)
+            self._update_wave = _Bound(
+                update_wave, (self._wz, self._wP, self._wnu, self._wH, self._Rb), (self._wzu, self._wPu)
+            )
 
     def _q(self) -> np.ndarray:
         """Random-walk intensities of every entry of z (per sqrt(s)), from the blocks."""
@@ -340,9 +349,12 @@ class CurrentEKF:
         H = self._H.reshape((NY, NZ), order="F")
         if self.wave is not None:  # of the full state: z and the wave states
             nu, H, hph = self.wave.innovation(self.z, self.P, self._nu, H)
-            if keep is None and self.s.adapt_noise:
-                self._adapt(nu, hph)
-            self._update_channels(keep if keep is not None else list(range(NY)), nu, H)
+            if keep is not None:
+                self._update_channels(keep, nu, H)
+            else:
+                if self.s.adapt_noise:
+                    self._adapt(nu, hph)
+                self._update_wave_all(nu, H)
         elif keep is None:
             if self.s.adapt_noise:
                 self._adapt(self._nu.copy(), self._hph.copy())
@@ -352,6 +364,15 @@ class CurrentEKF:
         else:
             self._update_channels(keep, self._nu, H)
         self._bound()
+
+    def _update_wave_all(self, nu: np.ndarray, H: np.ndarray) -> None:
+        """The all-channels update of the state with the wave states (compiled, ``ekf_update_wave``)."""
+        n = self.n
+        self._wz[:], self._wnu[:], self._Rb[:] = self.z, nu, self.R_used.ravel(order="F")
+        np.copyto(self._wP.reshape((n, n), order="F"), self.P)
+        np.copyto(self._wH.reshape((NY, n), order="F"), H)
+        self._update_wave()
+        self.z, self.P = self._wzu.copy(), self._wPu.reshape((n, n), order="F").copy()
 
     def _update_channels(self, keep: list[int], nu: np.ndarray, H: np.ndarray) -> None:
         """The update (numpy) with the channels ``keep`` of the innovation ``nu`` and its
@@ -459,7 +480,7 @@ def make_estimator(
     settings: EKFSettings | None = None,
     compile: bool = True,
     substeps: int = EKF_SUBSTEPS,
-    functions: tuple[ca.Function, ca.Function, ca.Function] | None = None,
+    functions: tuple[ca.Function, ca.Function, ca.Function, ca.Function] | None = None,
 ):
     """``"ekf"`` -> :class:`CurrentEKF` (``substeps`` RK4 steps per period; ``functions``: its
     :func:`ekf_functions` when the caller has them already), ``"oracle"`` ->

@@ -139,18 +139,19 @@ def innovation_function(meas: ca.Function) -> ca.Function:
     )
 
 
-def update_function() -> ca.Function:
+def update_function(nz: int = NZ, name: str = "ekf_update") -> ca.Function:
     """MX ``(z, P, nu, H, R) -> (z_new, P_new)``: the Kalman update with every channel, the
-    Joseph form of the covariance, symmetrised (see the module docstring)."""
-    z, P, nu = ca.MX.sym("z", NZ), ca.MX.sym("P", NZ, NZ), ca.MX.sym("nu", NY)
-    H, R = ca.MX.sym("H", NY, NZ), ca.MX.sym("R", NY, NY)
+    Joseph form of the covariance, symmetrised (see the module docstring), of a state of
+    ``nz`` entries (``NZ``; the wave filter's longer state: ``name`` ``ekf_update_wave``)."""
+    z, P, nu = ca.MX.sym("z", nz), ca.MX.sym("P", nz, nz), ca.MX.sym("nu", NY)
+    H, R = ca.MX.sym("H", NY, nz), ca.MX.sym("R", NY, NY)
     HP = ca.mtimes(H, P)
     S = ca.mtimes(HP, H.T) + R
     K = ca.solve(S, HP, "qr").T  # S is symmetric: K = P H' S^-1
-    I_KH = ca.MX.eye(NZ) - ca.mtimes(K, H)
+    I_KH = ca.MX.eye(nz) - ca.mtimes(K, H)
     Pn = ca.mtimes(ca.mtimes(I_KH, P), I_KH.T) + ca.mtimes(ca.mtimes(K, R), K.T)
     return ca.Function(
-        "ekf_update",
+        name,
         [z, P, nu, H, R],
         [z + ca.mtimes(K, nu), ca.densify(0.5 * (Pn + Pn.T))],
         ["z", "P", "nu", "H", "R"],
