@@ -106,7 +106,7 @@ def test_max_solve_ms_is_read_as_the_deadline(tmp_path):
 
 #: seed-13 scenario 52 of the robustness sweep, shortened: the step count is raised at t = 2 s
 RAISES_STEPS = CURRENT_AT_START.replace("duration_s = 300.0", "duration_s = 20.0").split("[[controllers]]")[0] + (
-    '[[controllers]]\nname = "nmpc"\nconfig = "nmpc"\n'
+    '[[controllers]]\nname = "nmpc"\nconfig = "nmpc"\nekf = {wave_filter = false}\n'
 )
 
 

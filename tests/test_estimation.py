@@ -101,7 +101,9 @@ def test_ekf_estimates_its_measurement_noise(pred):
     run = _truth_run(pred, np.array([0.0, 0.1]), math.radians(3.0), 400.0, noise=noise, seed=3)
     errors = {}
     for adapt in (True, False):
-        ekf = CurrentEKF(pred, 1.0, EKFSettings(adapt_noise=adapt))
+        # the filter-less EKF: with the wave filter the gyros' white noise is taken for wave-rate
+        # motion (a 1-s sample cannot tell them apart near the sea frequency), docs/nmpc.md
+        ekf = CurrentEKF(pred, 1.0, EKFSettings(adapt_noise=adapt, wave_filter=False))
         ekf.reset(run[0][0])
         err = []
         for meas, truth in run[1:]:

@@ -188,11 +188,15 @@ seed = 153321
 [[controllers]]
 name = "nmpc"
 config = "nmpc"
+ekf = {wave_filter = false}
 [[controllers]]
 name = "nmpc-set-up-count"
 config = "nmpc"
+ekf = {wave_filter = false}
 stable_substeps = false
 """
+# (the filter-less EKF: with the wave filter the start-up plan at 2 s is found by a cold restart
+# and the count is never raised -- docs/experiments/2026-12-21-wave-filter.md)
 
 
 @pytest.mark.slow

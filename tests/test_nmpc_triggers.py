@@ -417,14 +417,6 @@ def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.compile
-@pytest.mark.xfail(
-    strict=True,
-    reason="on the plant with the slack umbilical and the Stokes drift counted once (issue 23) the "
-    "float no longer creeps in this scenario: without the rule the NMPC settles (183.6 s, steady "
-    "error 0.25 deg), with it the turn is switched and the run misses the steady-error criterion "
-    "(0.555 > 0.5 deg); no scenario of the robustness sweep's seeds 1, 7 and 13 on this plant needs "
-    "the rule (docs/experiments/2026-12-21-physics.md)",
-)
 def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     """Held-out scenario 55 (0.27 m/s current on the float, 90 deg, plant unlike the model):
     the prediction model says the short way arrives in about 120 s, but the true plant creeps
@@ -434,7 +426,11 @@ def test_a_stalled_turn_is_tried_the_other_way_round(tmp_path):
     The controllers are designed on a model that is wrong about this sea: the shipped one with
     the single following-sea orbital ratio (0.59) instead of its table, so its prediction
     runs ~20 % too fast against the waves (docs/experiments/).  With the shipped model the
-    regular roll-out check already sees the stall here and takes the long way round at once."""
+    regular roll-out check already sees the stall here and takes the long way round at once.
+
+    (Without the wave filter, on the plant with the slack umbilical and the Stokes drift counted
+    once, the switched turn missed the steady-error criterion, 0.555 > 0.5 deg, and this test was
+    an expected failure; with it: 0.38 deg, settled at 198 s, docs/experiments/2026-12-21-wave-filter.md.)"""
     st, ruled = _run_ruled(tmp_path, **HELD_OUT["other-way-55"], design=_one_ratio_model(tmp_path))
     m = _kept_by_the_rule(st, ruled, "turn_switches")
     assert m["settling_time_s"] is not None
