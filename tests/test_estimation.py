@@ -101,7 +101,9 @@ def test_ekf_estimates_its_measurement_noise(pred):
     run = _truth_run(pred, np.array([0.0, 0.1]), math.radians(3.0), 400.0, noise=noise, seed=3)
     errors = {}
     for adapt in (True, False):
-        ekf = CurrentEKF(pred, 1.0, EKFSettings(adapt_noise=adapt))
+        # the filter-less EKF: with the wave filter the gyros' white noise is taken for wave-rate
+        # motion (a 1-s sample cannot tell them apart near the sea frequency), docs/nmpc.md
+        ekf = CurrentEKF(pred, 1.0, EKFSettings(adapt_noise=adapt, wave_filter=False))
         ekf.reset(run[0][0])
         err = []
         for meas, truth in run[1:]:
@@ -219,9 +221,10 @@ def test_predict_equals_ad_of_the_expanded_period(pred, substeps):
         zo, F = old(z, d, cmd, pred.env_nominal)
         zo, F = np.array(zo).ravel(), np.array(F)
         assert np.abs(F[:10, :10] - np.eye(10)).max() > 1e-3  # a real transition, not the identity
-        zn, Pn = new(z, d, cmd, pred.env_nominal, P, Qd)
+        zn, Pn, Fn = new(z, d, cmd, pred.env_nominal, P, Qd)
         assert _rel(np.array(zn).ravel(), zo) < 1e-12
         assert _rel(Pn, F @ P @ F.T + Qd) < 1e-10
+        assert _rel(Fn, F) < 1e-10  # the transition itself (the wave filter's cross-covariance uses it)
 
 
 def test_update_equals_numpy_joseph_form(pred):
@@ -264,8 +267,10 @@ def test_prediction_code_is_small(pred):
 def test_step_equals_the_old_filter(pred, invalid):
     """Two steps of the (uncompiled) filter from a random state give the old filter's state,
     covariance and noise estimate: predict by AD of the period, ``F P F' + Qd``, the numpy
-    update with the noise adaptation (all channels valid), or the valid channels only."""
-    ekf, ref = CurrentEKF(pred, 1.0, compile=False), CurrentEKF(pred, 1.0, compile=False)
+    update with the noise adaptation (all channels valid), or the valid channels only (the
+    filter without wave states; with them: tests/test_wave_filter.py)."""
+    off = EKFSettings(wave_filter=False)
+    ekf, ref = CurrentEKF(pred, 1.0, off, compile=False), CurrentEKF(pred, 1.0, off, compile=False)
     old, meas_fn = _old_predict(pred, 1.0, 4), _old_meas(pred)
     rng = np.random.default_rng(6)
     z, d, cmd, P = _random_point(rng)

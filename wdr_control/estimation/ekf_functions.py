@@ -79,9 +79,11 @@ def stage_function(pred: PredictionModel) -> ca.Function:
 
 
 def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> ca.Function:
-    """MX ``(z, delta, cmd, env, P, Qd) -> (z_next, P_next)``: the prediction over
+    """MX ``(z, delta, cmd, env, P, Qd) -> (z_next, P_next, F)``: the prediction over
     ``period_s`` (s) in ``substeps`` RK4 steps from the rudder angle ``delta`` toward the
-    command ``cmd`` (rad) and ``P_next = F P F' + Qd`` (see the module docstring)."""
+    command ``cmd`` (rad), ``P_next = F P F' + Qd`` (see the module docstring) and the
+    transition Jacobian ``F`` itself (the wave filter's cross-covariance needs it,
+    :mod:`~wdr_control.estimation.wave_states`)."""
     stage = stage_function(pred)
     ne = len(pred.env_nominal)
     z0, delta, cmd = ca.MX.sym("z", NZ), ca.MX.sym("delta"), ca.MX.sym("cmd")
@@ -105,9 +107,9 @@ def predict_function(pred: PredictionModel, period_s: float, substeps: int) -> c
     return ca.Function(
         "ekf_predict",
         [z0, delta, cmd, env, P, Qd],
-        [ca.vertcat(X[:, 0], w), ca.densify(P_next)],
+        [ca.vertcat(X[:, 0], w), ca.densify(P_next), ca.densify(F)],
         ["z", "delta", "cmd", "env", "P", "Qd"],
-        ["z_next", "P_next"],
+        ["z_next", "P_next", "F"],
     )
 
 
@@ -137,18 +139,19 @@ def innovation_function(meas: ca.Function) -> ca.Function:
     )
 
 
-def update_function() -> ca.Function:
+def update_function(nz: int = NZ, name: str = "ekf_update") -> ca.Function:
     """MX ``(z, P, nu, H, R) -> (z_new, P_new)``: the Kalman update with every channel, the
-    Joseph form of the covariance, symmetrised (see the module docstring)."""
-    z, P, nu = ca.MX.sym("z", NZ), ca.MX.sym("P", NZ, NZ), ca.MX.sym("nu", NY)
-    H, R = ca.MX.sym("H", NY, NZ), ca.MX.sym("R", NY, NY)
+    Joseph form of the covariance, symmetrised (see the module docstring), of a state of
+    ``nz`` entries (``NZ``; the wave filter's longer state: ``name`` ``ekf_update_wave``)."""
+    z, P, nu = ca.MX.sym("z", nz), ca.MX.sym("P", nz, nz), ca.MX.sym("nu", NY)
+    H, R = ca.MX.sym("H", NY, nz), ca.MX.sym("R", NY, NY)
     HP = ca.mtimes(H, P)
     S = ca.mtimes(HP, H.T) + R
     K = ca.solve(S, HP, "qr").T  # S is symmetric: K = P H' S^-1
-    I_KH = ca.MX.eye(NZ) - ca.mtimes(K, H)
+    I_KH = ca.MX.eye(nz) - ca.mtimes(K, H)
     Pn = ca.mtimes(ca.mtimes(I_KH, P), I_KH.T) + ca.mtimes(ca.mtimes(K, R), K.T)
     return ca.Function(
-        "ekf_update",
+        name,
         [z, P, nu, H, R],
         [z + ca.mtimes(K, nu), ca.densify(0.5 * (Pn + Pn.T))],
         ["z", "P", "nu", "H", "R"],
