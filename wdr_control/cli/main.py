@@ -12,7 +12,7 @@ import sys
 from .. import __version__, interrupts
 from ..errors import WdrControlError
 from ..output import folders
-from . import analysis, run, sweep, validate
+from . import analysis, compare, run, sweep, tune, validate
 
 #: exit status after SIGTERM (128 + 15, as a shell reports a process killed by it); Ctrl-C: 130
 EXIT_SIGTERM = 143
@@ -49,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_parser(sub)
     analysis.add_parsers(sub)
     sweep.add_parser(sub)
+    tune.add_parser(sub)
+    compare.add_parser(sub)
     return p
 
 

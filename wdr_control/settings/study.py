@@ -254,6 +254,8 @@ def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
             raise ConfigError(path, f"{prefix}.config", "expected a controller file name or path")
         cpath = resolve_named_file(cfg, "controllers", path, f"{prefix}.config")
         data = _referred(read_toml, cpath, path, f"{prefix}.config")
+        if isinstance(data.get("tune"), dict):  # the search space of `wdr-control tune`, not a setting
+            data = {k: v for k, v in data.items() if k != "tune"}
         settings.update(data)
         source = str(cpath)
     if study_keys:
