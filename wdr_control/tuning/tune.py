@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .. import __version__, interrupts
 from ..errors import ConfigError, OutputError, WdrControlError
 from ..output.folders import record_files, results_folder, write_text
 from ..output.toml_writer import dumps
@@ -272,6 +272,7 @@ def _trials(optuna, study, job: _Search, done: list, log) -> tuple[list, int]:
     dists = _distributions(optuna, job.space)
     ran = 0
     while len(done) < job.trials:
+        interrupts.check()  # a Ctrl-C that a library swallowed stops the search between trials
         # seeded afresh from (seed, completed trials): a resumed search draws what an uninterrupted one would
         study.sampler = optuna.samplers.TPESampler(
             seed=_sampler_seed(job.seed, len(done)), n_startup_trials=STARTUP_TRIALS
