@@ -9,7 +9,7 @@ import pytest
 
 from wdr_control.cli import main
 from wdr_control.errors import ConfigError
-from wdr_control.settings import load_study
+from wdr_control.settings import ControllerSpec, load_study, read_toml
 from wdr_control.simulation import make_controller
 from wdr_control.tuning.score import Score, scalar
 from wdr_control.tuning.space import read_tune_space
@@ -78,6 +78,9 @@ def test_controller_reader_ignores_the_tune_table():
     spec = next(c for c in study.controllers if c.name == "lqi")
     assert "tune" not in spec.settings
     make_controller(spec, study)  # the LQI's own reader (which refuses unknown keys) accepts the file
+    raw = {k: v for k, v in read_toml(controller_file("lqi")).items() if k != "type"}
+    assert "tune" in raw
+    make_controller(ControllerSpec("lqi", "lqi", raw, str(controller_file("lqi"))), study)  # built from the raw file
 
 
 @pytest.mark.parametrize(

@@ -31,7 +31,7 @@ from .model.wdr import is_irregular, make_sea, sea_input
 from .plant import Plant, measure
 from .plant.compiled_plant import NXA
 from .plant.sensors import draw_noise, noise_scales
-from .settings.study import ControllerSpec, Criteria, Study
+from .settings.study import ControllerSpec, Criteria, Study, controller_settings
 
 #: CSV columns (at least these, in this order), recorded every ``record_dt_s``
 COLUMNS = (
@@ -211,7 +211,7 @@ def make_controller(spec: ControllerSpec, study: Study, allow_plugins: bool = Tr
             "type",
             f"unknown controller type {spec.type!r} (expected one of {', '.join(sorted(CONTROLLER_TYPES))}, python)",
         )
-    ctl = cls(spec.name, dict(spec.settings), ctx)
+    ctl = cls(spec.name, dict(controller_settings(spec.settings)), ctx)
     if ctl.target is not None and study.setpoint is None:
         raise ConfigError(
             study.path, "setpoint", f"controller {spec.name!r} is closed-loop and needs a [setpoint] table"

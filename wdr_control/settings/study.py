@@ -230,6 +230,14 @@ class Study:
             raise ValueError(f"plant_variant must be 'resolved' or 'averaged', got {self.plant_variant!r}")
 
 
+def controller_settings(data: dict[str, Any]) -> dict[str, Any]:
+    """A controller file's settings: the file without its ``[tune]`` table (the search space
+    of ``wdr-control tune``, docs/tuning.md), which is not a setting of the controller."""
+    if isinstance(data.get("tune"), dict):
+        return {k: v for k, v in data.items() if k != "tune"}
+    return data
+
+
 def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
     prefix = f"controllers[{index}]"
     if not isinstance(entry, dict):
@@ -254,9 +262,7 @@ def _controller(entry: Any, index: int, path: Path) -> ControllerSpec:
             raise ConfigError(path, f"{prefix}.config", "expected a controller file name or path")
         cpath = resolve_named_file(cfg, "controllers", path, f"{prefix}.config")
         data = _referred(read_toml, cpath, path, f"{prefix}.config")
-        if isinstance(data.get("tune"), dict):  # the search space of `wdr-control tune`, not a setting
-            data = {k: v for k, v in data.items() if k != "tune"}
-        settings.update(data)
+        settings.update(controller_settings(data))
         source = str(cpath)
     if study_keys:
         source = source if cfg is None else f"{source} (overridden by {path})"

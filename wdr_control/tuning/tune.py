@@ -371,8 +371,10 @@ def convergence_png(done: list[dict[str, Any]]) -> bytes:
     ax.plot(n, scores, "o", color="0.65", ms=4, label="trial score")
     ax.step(n, np.minimum.accumulate(scores), where="post", color="C0", lw=2, label="best so far")
     ax.set_xlabel("completed trials")
-    ax.set_ylabel("score (lower is better): lost x (runs + 1) + failed + IAE term")
-    ax.set_title("tune: convergence")
+    ax.set_ylabel("score (lower is better)")
+    ax.set_title(
+        "score = lost x (runs + 1) + failed where reachable + m / (m + 1000 deg s), m = median IAE", fontsize=9
+    )
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right")
     fig.tight_layout()
