@@ -13,7 +13,7 @@ from wdr_control.settings import ControllerSpec, load_study, read_toml
 from wdr_control.simulation import make_controller
 from wdr_control.tuning.score import Score, scalar
 from wdr_control.tuning.space import read_tune_space
-from wdr_control.tuning.tune import require_optuna
+from wdr_control.tuning.tune import STUDY_NAME, _storage, require_optuna
 from wdr_control.tuning.tuned_file import TUNED_LINE, tuned_note, tuned_text
 
 from .conftest import controller_file
@@ -170,6 +170,10 @@ def test_tune_writes_files_is_deterministic_and_resumes(files, tmp_path, capsys)
     # 2 trials, then --resume to 3: the trials an uninterrupted search of 3 runs
     assert _tune(sweep, ctl, c, "--trials", "2") == 0
     assert len(_trials(c)) == 2
+    # a trial cut short (a process killed mid-trial leaves it RUNNING in the journal): drawn again
+    optuna = require_optuna()
+    study = optuna.load_study(study_name=STUDY_NAME, storage=_storage(optuna, c / "optuna.log"))
+    study.ask()
     assert _tune(sweep, ctl, c, "--trials", "3", "--resume") == 0
     assert "2 of 3 trials done" in capsys.readouterr().err
     assert (c / "trials.csv").read_text() == (a / "trials.csv").read_text()

@@ -59,7 +59,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         plots=not args.no_plots,
     )
     b, s = res.best, res.best["score"]
-    print(f"best of {res.trials} trials: #{b['number']} score {s['score']:.4f} ({_parts(s)})")
+    print(f"best of {res.trials} trials: trial {b['number']}, score {s['score']:.4f} ({_parts(s)})")
     for k, v in b["values"].items():
         print(f"  {k} = {v}")
     if res.start is not None:

@@ -227,7 +227,7 @@ def _search(optuna, space, spec, trials, workers, engine, seed, out: Path, resum
     finally:
         shutil.rmtree(out / TRIAL_DIR, ignore_errors=True)
     best = _best(done)
-    first = next((t for t in done if t["number"] == 0), None)
+    first = done[0] if done and done[0]["values"] == start else None
     name = f"{space.path.stem}.toml"
     text = tuned_text(space.path.read_text(), best["values"], header_lines(space, spec, seed, len(done), best))
     write_text(out, name, text)
@@ -296,9 +296,9 @@ def _trials(optuna, study, job: _Search, done: list, log) -> tuple[list, int]:
         best = _best(done)
         write_text(job.out, "trials.csv", trials_csv(done, job.space))
         log(
-            f"trial {len(done)}/{job.trials} (#{trial.number}): lost {score.lost}, passed {score.passed} of "
+            f"trial {len(done) - 1} ({len(done)} of {job.trials}): lost {score.lost}, passed {score.passed} of "
             f"{score.judged}, IAE p50 {_fmt(score.iae_p50_deg_s)} deg s, score {score.value:.4f}; best "
-            f"{best['score']['score']:.4f} (#{best['number']}) [{time.perf_counter() - t_start:.0f} s]"
+            f"{best['score']['score']:.4f} (trial {best['number']}) [{time.perf_counter() - t_start:.0f} s]"
         )
     return done, ran
 
@@ -329,9 +329,12 @@ def evaluate(space: TuneSpace, spec: SweepSpec, values: dict[str, Any], scratch:
 
 
 def _complete(study, state) -> list[dict[str, Any]]:
+    """The completed trials in order, each numbered by its place among them (not by Optuna's
+    trial number, which also counts a trial an interrupt cut short: a resumed search numbers
+    its trials as an uninterrupted one does)."""
+    trials = sorted(study.get_trials(deepcopy=False, states=(state.COMPLETE,)), key=lambda t: t.number)
     return [
-        {"number": t.number, "values": t.user_attrs["values"], "score": t.user_attrs["score"]}
-        for t in sorted(study.get_trials(deepcopy=False, states=(state.COMPLETE,)), key=lambda t: t.number)
+        {"number": i, "values": t.user_attrs["values"], "score": t.user_attrs["score"]} for i, t in enumerate(trials)
     ]
 
 
