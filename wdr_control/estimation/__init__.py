@@ -9,7 +9,8 @@
 * :class:`OracleEstimator` -- true state and current, for comparison.
 """
 
-from .ekf import EKF_SUBSTEPS, MEAS_CHANNELS, CurrentEKF, EKFSettings, Estimate, OracleEstimator, make_estimator
+from .ekf import EKF_SUBSTEPS, MEAS_CHANNELS, CurrentEKF, EKFSettings, Estimate, OracleEstimator
+from .estimators import make_estimator
 from .prediction import MEAS_NAMES, REDUCED_NAMES, RIX, PredictionModel, reduce_state
 
 __all__ = [

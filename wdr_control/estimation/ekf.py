@@ -471,28 +471,3 @@ class OracleEstimator:
 
     def estimate(self) -> Estimate:
         return self._est
-
-
-def make_estimator(
-    kind: str,
-    pred: PredictionModel,
-    period_s: float,
-    settings: EKFSettings | None = None,
-    compile: bool = True,
-    substeps: int = EKF_SUBSTEPS,
-    functions: tuple[ca.Function, ca.Function, ca.Function, ca.Function] | None = None,
-):
-    """``"ekf"`` -> :class:`CurrentEKF` (``substeps`` RK4 steps per period; ``functions``: its
-    :func:`ekf_functions` when the caller has them already), ``"oracle"`` ->
-    :class:`OracleEstimator`, ``"current-oracle"`` ->
-    :class:`~.current_oracle.CurrentOracle` (the EKF told the true current: a ceiling, not a
-    controller a WDR can have)."""
-    if kind == "ekf":
-        return CurrentEKF(pred, period_s, settings, substeps=substeps, compile=compile, functions=functions)
-    if kind == "oracle":
-        return OracleEstimator()
-    if kind == "current-oracle":
-        from .current_oracle import CurrentOracle
-
-        return CurrentOracle(pred, period_s, settings, substeps=substeps, compile=compile, functions=functions)
-    raise ValueError(f"unknown estimator {kind!r} (expected 'ekf', 'oracle' or 'current-oracle')")
