@@ -12,7 +12,7 @@ import sys
 from .. import __version__, interrupts
 from ..errors import WdrControlError
 from ..output import folders
-from . import analysis, replay, run, sweep, validate
+from . import analysis, design_trial, identify, replay, run, sweep, validate
 
 #: exit status after SIGTERM (128 + 15, as a shell reports a process killed by it); Ctrl-C: 130
 EXIT_SIGTERM = 143
@@ -50,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     analysis.add_parsers(sub)
     sweep.add_parser(sub)
     replay.add_parser(sub)
+    identify.add_parser(sub)
+    design_trial.add_parser(sub)
     return p
 
 
