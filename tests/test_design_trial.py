@@ -16,12 +16,12 @@ KEYS = ["rudder.lift_slope_per_rad", "vehicle.yaw_inertia_float_kgm2"]
 
 def test_design_trial_writes_a_study_within_the_limits(tmp_path, capsys):
     out = tmp_path / "dt"
-    args = ["design-trial", "--study", "default", "--duration-s", "200", "--out", str(out)]
+    args = ["design-trial", "--study", "default", "--duration-s", "120", "--out", str(out)]
     args += [a for k in KEYS for a in ("--fit", k)]
     assert main(args) == 0
     assert "relative" in capsys.readouterr().out
     st = load_study(out / "trial.toml")
-    assert st.duration_s == 200.0 and len(st.controllers) == 1 and st.controllers[0].type == "open-loop"
+    assert st.duration_s == 120.0 and len(st.controllers) == 1 and st.controllers[0].type == "open-loop"
     sched = st.controllers[0].settings["rudder_deg"]
     lim = math.degrees(st.model.rudder_max)
     assert max(abs(d) for _, d in sched) <= lim

@@ -94,6 +94,7 @@ def test_standard_errors_shrink_with_more_data(study, fit_short):
     assert np.all(both.std_errors < 0.85 * short.std_errors), (both.std_errors, short.std_errors)
 
 
+@pytest.mark.slow
 def test_non_excited_parameter_is_flagged_and_held(study, fit_short):
     log, _ = fit_short
     keys = [*KEYS, "windage.sway_area_m2"]  # no wind in the study: the log cannot depend on it
@@ -155,3 +156,12 @@ def test_cli_bad_key_is_one_line(study, fit_short, tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "hydro.glider.yaw_lin" in err and "Traceback" not in err
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
+def test_rudder_zero_offset_is_recovered(study):
+    keys = ["rudder.lift_slope_per_rad", "rudder.zero_offset_deg"]
+    log = synthetic_log(study, 120.0, keys=keys, truth=np.array([0.0, 2.0]))  # the model sees logged + 2 deg
+    res = identify([log], study, parse_keys(keys, study.model))
+    assert math.degrees(res.value("rudder.zero_offset_deg")) == pytest.approx(2.0, abs=0.1)
+    assert res.value("rudder.lift_slope_per_rad") == pytest.approx(2.5, rel=0.02)
