@@ -27,9 +27,9 @@ def add_parser(sub) -> None:
         description="Fit the chosen parameters of the study's design model (its wave-averaged variant, the NMPC's "
         "prediction model) and, per log, the initial state and a constant current to the logged headings, yaw "
         "rates and speed (docs/logs.md), by multiple-shooting least squares with a Gauss-Newton method. Prints "
-        "the parameters with standard errors and 95 %% intervals, flags parameters the logs do not excite or "
-        "cannot separate; writes the fitted model file (usable as model = ...), DIR/fit_report.json, "
-        "DIR/fit_series_<k>.csv and DIR/fit.png. Degrees at this interface, SI inside.",
+        "the parameters with standard errors and 95 % intervals, flags parameters the logs do not excite or "
+        "cannot separate; writes the fitted model file (usable as model = ...), REPORT/fit_report.json, "
+        "REPORT/fit_series_<k>.csv and REPORT/fit.png. Degrees at this interface, SI inside.",
         outputs=(
             "the fitted model file (default: REPORT/model.toml)",
             "print fit_report.json alone on stdout (progress on stderr)",
@@ -56,8 +56,20 @@ def add_parser(sub) -> None:
     )
     r.add_argument("--max-gap-factor", type=float, default=MAX_GAP_FACTOR, metavar="N",
                    help=f"a time step longer than N median steps is a gap (default {MAX_GAP_FACTOR:g})")  # fmt: skip
-    r.add_argument("--step-s", type=float, default=FitOptions.step_s, metavar="S", help="RK4 step of the fit (s)")
-    r.add_argument("--interval-s", type=float, default=FitOptions.interval_s, metavar="S", help="shooting interval (s)")
+    r.add_argument(
+        "--step-s",
+        type=float,
+        default=FitOptions.step_s,
+        metavar="S",
+        help=f"RK4 step of the fit (s, default {FitOptions.step_s:g})",
+    )
+    r.add_argument(
+        "--interval-s",
+        type=float,
+        default=FitOptions.interval_s,
+        metavar="S",
+        help=f"shooting interval (s, default {FitOptions.interval_s:g})",
+    )
     r.add_argument("--current", choices=("fit", "study"), default="fit",
                    help="fit a constant current per log (default) or take the study's")  # fmt: skip
     r.add_argument("--threads", type=int, default=1, metavar="N", help="threads evaluating the intervals (default 1)")
