@@ -22,7 +22,7 @@ from .test_determinism import SHORT_NMPC
 from .test_estimation import _truth_run
 
 #: the short NMPC run's commands recorded before the wave filter existed (commit 9f37e85)
-RECORDED = Path(__file__).parent / "data" / "nmpc_short_rudder_cmd_9f37e85.txt"
+RECORDED = Path(__file__).parent / "data" / "nmpc_short_rudder_cmd.txt"
 
 
 def _recorded() -> np.ndarray:
@@ -33,9 +33,10 @@ def _recorded() -> np.ndarray:
 @pytest.mark.compile
 def test_filter_off_commands_are_those_before_the_filter(tmp_path):
     """``wave_filter = false``: the short NMPC run (waves, current, noisy sensors) sends the
-    commands recorded on the commit before the wave filter, bit for bit, and its EKF has no
-    wave states.  (The recording holds while the design model and nmpc.toml's other keys are
-    as then: re-record it with the study below when they change.)"""
+    recorded commands bit for bit, and its EKF has no wave states.  The recording was made on
+    the commit before the wave filter and re-recorded once for the design model's re-measured
+    orbital ratio table (the file's header); it holds while the design model and nmpc.toml's
+    other keys are as then: re-record it with the study below when they change."""
     p = tmp_path / "short.toml"
     p.write_text(SHORT_NMPC.replace('config = "nmpc"', 'config = "nmpc"\nekf = {wave_filter = false}'))
     study = load_study(p)
