@@ -10,12 +10,28 @@ from wdr_control.errors import ConfigError
 from wdr_control.settings.toml_reader import TableReader
 
 
-def test_integrator_integrates_only_inside_the_band():
-    aw = ConditionalIntegrator(band=math.radians(5.0))
+def test_integrator_hold_integrates_only_inside_the_band():
+    aw = ConditionalIntegrator(band=math.radians(5.0), beyond="hold")
     z = 0.0
     for e_deg in (10.0, 6.0, 4.0, -3.0, 20.0):
         z = aw.update(z, math.radians(e_deg), 0.1, 0.1, 1.0, 0.5)
     assert z == pytest.approx(0.5 * math.radians(4.0 - 3.0))
+
+
+def test_integrator_clip_takes_the_band_beyond_it_so_a_large_offset_is_still_removed():
+    aw = ConditionalIntegrator(band=math.radians(5.0))  # "clip" is the default
+    z = 0.0
+    for e_deg in (10.0, 6.0, 4.0, -3.0, -20.0):
+        z = aw.update(z, math.radians(e_deg), 0.1, 0.1, 1.0, 0.5)
+    assert z == pytest.approx(0.5 * math.radians(5.0 + 5.0 + 4.0 - 3.0 - 5.0))
+    # a steady 52 deg offset keeps moving the integral (a "hold" band would freeze it for good)
+    z = 0.0
+    for _ in range(100):
+        z = aw.update(z, math.radians(52.0), 0.1, 0.1, 1.0, 0.5)
+    assert z == pytest.approx(100 * 0.5 * math.radians(5.0))
+    # the saturation clamp still stops an outward increment beyond the band
+    assert not aw.integrates(math.radians(52.0), 0.7, 0.5, 1.0)
+    assert aw.integrates(math.radians(-52.0), 0.7, 0.5, 1.0)
 
 
 def test_integrator_clamp_lets_only_an_unwinding_increment_through_at_saturation():
@@ -38,6 +54,14 @@ def test_integrator_reads_its_band_and_rejects_bad_values():
     for bad in (0.0, -1.0, 200.0, "wide"):
         with pytest.raises(ConfigError, match="integrator_band_deg"):
             ConditionalIntegrator.from_settings(TableReader({"integrator_band_deg": bad}, "c.toml"), 30.0)
+    assert ConditionalIntegrator.from_settings(TableReader({}, "c.toml"), 30.0).beyond == "clip"
+    held = TableReader({"integrator_beyond_band": "hold"}, "c.toml")
+    assert ConditionalIntegrator.from_settings(held, 30.0).beyond == "hold"
+    for bad in ("freeze", 1.0):
+        with pytest.raises(ConfigError, match="integrator_beyond_band"):
+            ConditionalIntegrator.from_settings(TableReader({"integrator_beyond_band": bad}, "c.toml"), 30.0)
+    with pytest.raises(ValueError, match="beyond"):
+        ConditionalIntegrator(band=1.0, beyond="freeze")
 
 
 def test_reference_filter_step_response_has_no_overshoot_and_respects_the_rate_limit():

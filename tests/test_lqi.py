@@ -196,3 +196,47 @@ def test_lqi_wave_filter_off_is_the_plain_design_and_bad_settings_are_named():
         make_controller(_spec(wave_filter=True, wave_yaw_std_deg=0.0), st)
     with pytest.raises(ConfigError, match="wave_filter"):
         make_controller(_spec(wave_filter="yes"), st)
+
+
+_OFFSET_STUDY = """
+name = "large-offset"
+model = "ocean_rambler"
+duration_s = 300.0
+dt_s = 0.05
+[waves]
+height_m = 0.28
+length_m = 5.5
+direction_deg = 135.0
+[current]
+speed_mps = 0.2
+direction_deg = 250.0
+acts_on = "both"
+[setpoint]
+target = "float"
+heading_deg = -120.0
+[sensors]
+heading_std_deg = 1.0
+yaw_rate_std_deg_s = 0.4
+seed = 17
+[plant.scale]
+"rudder.lift_slope_per_rad" = 0.8
+"vehicle.yaw_inertia_float_kgm2" = 1.3
+"""
+
+
+def test_lqi_removes_an_offset_larger_than_its_integrator_band(tmp_path):
+    """A made-up case (steep quartering sea, a current on both bodies, a plant whose rudder is
+    weaker and float heavier than the design model's) where the LQI with its wave filter comes
+    out of the turn more than 30 deg off: with the band's error clipped (the default) the
+    integral still removes the offset; with the old "hold" band it froze and the heading
+    stayed about 50 deg off for good."""
+    path = tmp_path / "offset.toml"
+    path.write_text(_OFFSET_STUDY)
+    st = load_study(path)
+    steady = {}
+    for beyond in ("clip", "hold"):
+        res = simulate(st, make_controller(_spec(wave_filter=True, integrator_beyond_band=beyond), st))
+        c = res.columns
+        steady[beyond] = heading_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"])["steady_error_deg"]
+    assert abs(steady["clip"]) < 0.5, steady
+    assert abs(steady["hold"]) > 20.0, steady

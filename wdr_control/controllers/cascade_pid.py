@@ -90,7 +90,8 @@ class CascadePID(Controller):
     error), ``inner_kd`` (deg rudder per deg/s glider yaw rate), all required;
     ``glider_offset_max_deg`` (deg, default 45), ``glider_setpoint_rate_max_deg_s`` (deg/s,
     default 2), ``integrator_band_deg`` (deg, default 30;
-    180 = no band), ``period_s`` (s, default 0.5).
+    180 = no band), ``integrator_beyond_band`` ("clip" or "hold", default "clip"),
+    ``period_s`` (s, default 0.5).
     """
 
     target = "float"

@@ -13,7 +13,8 @@ Two-degree-of-freedom structure (docs/analysis.md, "Anti-windup and reference pr
 the set point reaches the loop through a :class:`~.reference_filter.ReferenceFilter`
 (critically damped, ``reference_bandwidth_rad_s``, turn rate <= ``reference_rate_max_deg_s``):
 the state is regulated to the filtered heading and its turn rate (both bodies), and the
-integral takes the error to the filtered heading only inside ``integrator_band_deg`` and not
+integral takes the error to the filtered heading in full inside ``integrator_band_deg``,
+clipped to the band beyond it (``integrator_beyond_band``: "clip"; "hold" freezes it), and not
 while the rudder saturates outward (:class:`~.antiwindup.ConditionalIntegrator`).  With a
 study preview the preview feed-forward shapes the turn and the prefilter is off.
 
@@ -23,7 +24,7 @@ The controlled heading is the study's set-point target (``[setpoint] target``, "
 
 Settings (``controllers/lqi.toml``): period_s, target, q_heading, q_difference, q_rate,
 q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg,
-integrator_band_deg (30), reference_bandwidth_rad_s (0.1; 0 = off), reference_rate_max_deg_s (2).
+integrator_band_deg (30), integrator_beyond_band ("clip"), reference_bandwidth_rad_s (0.1; 0 = off), reference_rate_max_deg_s (2).
 
 Preview: with the study's ``[setpoint] preview_s`` > 0 the LQI adds the LQ-optimal
 feed-forward of the set-point changes it can see within that time (``Setpoint.known``;
