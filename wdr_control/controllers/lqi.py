@@ -24,7 +24,8 @@ The controlled heading is the study's set-point target (``[setpoint] target``, "
 
 Settings (``controllers/lqi.toml``): period_s, target, q_heading, q_difference, q_rate,
 q_integral, r_rudder, meas_heading_std_deg, meas_rate_std_deg_s, process_std_deg,
-integrator_band_deg (30), integrator_beyond_band ("clip"), reference_bandwidth_rad_s (0.1; 0 = off), reference_rate_max_deg_s (2).
+integrator_band_deg (30), integrator_beyond_band ("clip"), reference_bandwidth_rad_s (0.1;
+0 = off), reference_rate_max_deg_s (2).
 
 Preview: with the study's ``[setpoint] preview_s`` > 0 the LQI adds the LQ-optimal
 feed-forward of the set-point changes it can see within that time (``Setpoint.known``;
