@@ -5,7 +5,9 @@ rudder; the NMPC's 40-s horizon is shorter than such a turn and cannot tell whic
 arrives.  Mechanism: while the error is above ``check_deg``, every ``check_every_s`` the
 prediction model is rolled out over ``lookahead_s`` at full rudder to either side
 (:mod:`..turn_direction`); the other way round is committed (:mod:`.way_round`) when it
-arrives more than ``margin_s`` earlier, or when the turn has stalled (|error| fell by less
+arrives more than ``margin_s`` earlier (once the way has changed for a set point, only if this
+way has stalled too: ``keep_switched``; the arrival times swing with the current estimate, and
+a turn that flip-flops between the ways loses the time it needs), or when the turn has stalled (|error| fell by less
 than ``stall_deg`` since the previous check) twice in a row (once per set point).  A stalled
 turn whose rudder side does not arrive while the other side does (the same way round, by a
 detour) flies that roll-out (full rudder, no plan) until a check says it no longer arrives
@@ -36,6 +38,7 @@ _ALIASES = {
     "release_deg": "turn_release_deg",
     "wrap_hysteresis_deg": "wrap_hysteresis_deg",
     "stall_deg": "turn_stall_deg",
+    "keep_switched": "turn_keep_switched",
 }
 
 
@@ -55,6 +58,9 @@ class TurnSettings:
     first_check_s: float = 3.0
     #: rad, a stalled turn made less progress than this between checks (0: both stall rules off)
     stall: float = math.radians(2.0)
+    #: once the way round has changed for a set point, the arrival times reverse it again only
+    #: when this way has stalled too (hysteresis; False: at any check, as before)
+    keep_switched: bool = True
     way: WayRoundSettings = WayRoundSettings()
 
     @classmethod
@@ -72,6 +78,7 @@ class TurnSettings:
                 wrap_hysteresis=deg(k.number("wrap_hysteresis_deg", 30.0, nonnegative=True, max=90, unit="deg")),
             ),
             stall=deg(k.number("stall_deg", 2.0, nonnegative=True, max=90, unit="deg")),
+            keep_switched=k.boolean("keep_switched", True),
         )
         k.finish()
         return s
@@ -111,6 +118,7 @@ class TurnRule:
         self._check_err = math.inf  # |error| (rad) at the previous check
         self._stalled = 0  # checks in a row at which the turn was stalled
         self._stall_switched = False  # the way round was changed for a stall (once per set point)
+        self._switched = False  # the way round was changed for this set point
         #: how often the way round was changed, and detours flown
         self.switches = self.detours = 0
 
@@ -125,6 +133,7 @@ class TurnRule:
         ambiguous = self.way.ambiguous(target, psi)
         self.way.reset()
         self.detour, self._check_err, self._stalled, self._stall_switched = 0, math.inf, 0, False
+        self._switched = False
         wait = self._every()
         if ambiguous:
             wait = round(self.s.first_check_s / self.Ts) if first else 0
@@ -152,9 +161,15 @@ class TurnRule:
         # this way has stalled at two checks in a row although the prediction says it arrives:
         # the prediction model is wrong about this way, so the other is tried
         retry = self._stalled >= 2 and not self._stall_switched and math.isfinite(arrive[-way])
-        if arrive[-way] + self.s.margin_s < arrive[way] or retry:
+        # once the way round has changed for this set point, the model's arrival times (which
+        # swing with the current estimate from one check to the next) no longer reverse it
+        # alone: this way must have stalled at two checks in a row as well (hysteresis)
+        kept = self.s.keep_switched and self._switched and self._stalled < 2
+        sooner = arrive[-way] + self.s.margin_s < arrive[way] and not kept
+        if sooner or retry:
             self.way.committed, self.detour = -way, 0
             self._stall_switched = self._stall_switched or retry
+            self._switched = True
             self._check_err, self._stalled = math.inf, 0
             self.switches += 1
             return True
