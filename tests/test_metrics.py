@@ -29,6 +29,25 @@ def test_wrapped_error_across_north():
     assert abs(m["steady_error_deg"] - 2.0) < 1e-9
 
 
+def test_steady_state_figures_of_an_error_that_crosses_the_half_turn():
+    """A heading that sweeps through the point opposite its set point in the steady-state
+    window (a turn the long way round still under way): the wrapped error jumps from +180 to
+    -180 deg there, and its p-p and mean are those of the continuous error, not of the jump."""
+    t = np.arange(0, 300.01, 0.1)
+    sp = np.full_like(t, 90.0)
+    psi = 90.0 - 290.0 + 0.4 * t  # error 290 - 0.4 t: 210 .. 170 deg over the last 100 s
+    m = heading_metrics(t, psi, sp, tail_s=100.0)
+    assert m["oscillation_pp_deg"] == pytest.approx(40.0, abs=0.05)
+    assert m["steady_error_deg"] == pytest.approx(-170.0, abs=0.05)  # the mean 190 deg, wrapped
+    psi2 = 90.0 + 150.0 + 0.5 * t  # error -150 - 0.5 t: -175 .. -300 deg over the last 250 s
+    m2 = heading_metrics(t, psi2, sp, tail_s=250.0)
+    assert m2["oscillation_pp_deg"] == pytest.approx(125.0, abs=0.06)
+    assert m2["steady_error_deg"] == pytest.approx(122.5, abs=0.06)  # the mean -237.5 deg, wrapped
+    # an error that does not cross the half turn is measured as before
+    m3 = heading_metrics(t, 90.0 - 20.0 + 0.05 * t, sp, tail_s=100.0)
+    assert m3["oscillation_pp_deg"] == pytest.approx(5.0, abs=0.01)
+
+
 def test_rudder_metrics():
     t = np.arange(0, 1.01, 0.1)
     r = np.minimum(10 * t, 5)

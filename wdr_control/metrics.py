@@ -170,11 +170,14 @@ def _figures(t, psi, sp, t_last: float, t_end: float, band_deg: float, tail_s: f
         overshoot = float(max(0.0, np.max(-sign * e_u)))
     tail = t >= t_end - tail_s
     has_tail = bool(np.any(tail))
+    e_tail = err[tail]
+    if has_tail and np.ptp(e_tail) > 180.0:  # the error crosses +-180 deg in the window: unwrapped
+        e_tail = unwrap_deg(e_tail)
     return {
         "settling_time_s": settling,
         "overshoot_deg": overshoot,
-        "steady_error_deg": float(np.mean(err[tail])) if has_tail else float("nan"),
-        "oscillation_pp_deg": float(np.max(err[tail]) - np.min(err[tail])) if has_tail else float("nan"),
+        "steady_error_deg": float(wrap_deg(np.mean(e_tail))) if has_tail else float("nan"),
+        "oscillation_pp_deg": float(np.max(e_tail) - np.min(e_tail)) if has_tail else float("nan"),
     }
 
 
