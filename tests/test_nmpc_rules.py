@@ -114,6 +114,31 @@ def test_the_other_way_round_is_committed_when_it_arrives_sooner_by_the_margin()
     assert not again.check(10, x, DEG(100.0), 0.0, 0.0, None) and again.way.committed == 0
 
 
+def _switched_rule(keep: bool):
+    """A rule that switched to the negative way at its first check (sample 10) and whose
+    roll-outs then say the positive way is sooner again: (rule, set point the long way round)."""
+    rule = _turn_rule({1: (120.0, 1), -1: (80.0, -1)}, keep_switched=keep)
+    rule.new_setpoint(DEG(100.0), 0.0, k=0, first=False)
+    assert rule.check(10, np.zeros(10), DEG(100.0), 0.0, 0.0, None) and rule.way.committed == -1
+    rule.rollouts.arrivals = {1: (60.0, 1), -1: (140.0, -1)}  # the current estimate swung back
+    return rule, DEG(100.0 - 360.0)
+
+
+def test_a_changed_way_round_is_reversed_only_after_this_way_stalls_too():
+    """The arrival times swing with the current estimate: once switched, a check that says the
+    first way is sooner again does not reverse the turn (keep_switched, the default) until this
+    way has stalled at two checks in a row; with keep_switched off it reverses at once."""
+    flip, sp = _switched_rule(keep=False)
+    assert flip.check(20, np.zeros(10), sp, 0.0, 0.0, None)
+    rule, sp = _switched_rule(keep=True)
+    x = np.zeros(10)
+    assert not rule.check(20, x, sp, 0.0, 0.0, None)  # the first check after the switch: kept
+    x[0] = DEG(-1.0)  # 1 deg of progress in 10 s: stalled once
+    assert not rule.check(30, x, sp, 0.0, 0.0, None)
+    x[0] = DEG(-1.5)  # stalled twice in a row: now the arrival times may reverse it
+    assert rule.check(40, x, sp, 0.0, 0.0, None) and rule.way.committed == 1
+
+
 def test_a_near_half_turn_from_the_first_sample_is_checked_after_first_check_s():
     rule = _turn_rule({1: (50.0, 1), -1: (math.inf, 0)})
     rule.new_setpoint(DEG(175.0), 0.0, k=0, first=True)

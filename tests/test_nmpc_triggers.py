@@ -325,11 +325,19 @@ HELD_OUT = {
 
 
 def _stall_study(
-    waves, current, heading_deg, sensors, scale, other=("nmpc-no-stall-rules", "turn_stall_deg = 0.0"), design=""
+    waves,
+    current,
+    heading_deg,
+    sensors,
+    scale,
+    other=("nmpc-no-stall-rules", "turn_stall_deg = 0.0"),
+    design="",
+    settings="",
 ):
     """A held-out sweep scenario (seed 7 of the robustness sweep) as a study text: the NMPC
     and, by default, the NMPC without the stall rules (``turn_stall_deg = 0`` turns them off);
-    ``design`` names a design model file for both (default: the study's model)."""
+    ``design`` names a design model file for both (default: the study's model); ``settings``
+    are TOML lines for both NMPCs."""
     own = f'model = "{design}"' if design else ""
     h, lam, wd = waves
     c, cd, on = current
@@ -361,10 +369,12 @@ seed = {seed}
 name = "nmpc"
 config = "nmpc"
 {own}
+{settings}
 [[controllers]]
 name = "{other[0]}"
 config = "nmpc"
 {own}
+{settings}
 {other[1]}
 """
 
@@ -408,11 +418,42 @@ def test_a_stalled_turn_flies_the_detour_the_rollout_found(tmp_path):
     roll-out with the *negative* rudder arrives the same way round, by first swinging away to
     about 30 deg and then back past the start (the current carries the float round).  The
     NMPC's 40 s plan cannot see that; the stall rule flies the roll-out's rudder and keeps
-    control.  Without the rule the NMPC loses control."""
-    st, ruled = _run_ruled(tmp_path, **HELD_OUT["detour-92"])
+    control.  Without the rule the NMPC loses control.
+
+    With the way-round hysteresis (``turn_keep_switched``, the default) the NMPC keeps the way
+    it chose at 3 s, turns without a stall and settles at 112 s (overshoot 11 deg), so the rule
+    is exercised here with the hysteresis off (it reversed that choice at 13 s, as before)."""
+    st, ruled = _run_ruled(tmp_path, **HELD_OUT["detour-92"], settings="turn_keep_switched = false")
     m = _kept_by_the_rule(st, ruled, "detours")
     assert m["settling_time_s"] is not None and m["settling_time_s"] < 200.0
     assert abs(m["steady_error_deg"]) <= st.criteria.steady_error_deg
+
+
+@pytest.mark.slow
+@pytest.mark.compile
+def test_a_changed_way_round_is_kept_while_the_arrival_estimates_swing(tmp_path):
+    """Held-out seed-2 scenario 54 (H 0.10 m, slow vehicle; 0.14 m/s current on the float;
+    90 deg from rest): the short way creeps, the long way round arrives (at full negative
+    rudder the plant reaches the 20 deg band in 108 s).  At 30 s the roll-outs say the long way
+    is sooner and the NMPC switches; at 40 s, with the current estimate moved, they say the
+    opposite.  Reversing there (``turn_keep_switched = false``) loses control; keeping the
+    switched way until it stalls keeps it."""
+    study = _stall_study(
+        waves=(0.10493706290235819, 6.0257573908987325, 295.81063280153404),
+        current=(0.13604749700813895, 241.99444082949026, "float"),
+        heading_deg=90.0,
+        sensors=(1.0936991612440574, 0.28552419835830833, 0.029565451854466036, 392937),
+        scale=(0.78949285412891, 1.01947089100506, 1.4329426355045625),
+        other=("nmpc-reversing", "turn_keep_switched = false"),
+    )
+    p = tmp_path / "scenario.toml"
+    p.write_text(study)
+    st = load_study(p)
+    kept, reversing = (simulate(st, spec) for spec in st.controllers)
+    assert not result_lost_control(kept, st.criteria), kept.messages
+    assert kept.solver["turn_switches"] == 1
+    assert result_lost_control(reversing, st.criteria)
+    assert reversing.solver["turn_switches"] >= 2
 
 
 @pytest.mark.slow
