@@ -31,9 +31,20 @@ def step_rows(rows, controllers, steps) -> list[tuple[str, ...]]:
 
 
 def write_sweep_report(
-    folder: Path, spec, summary: dict, rows, controllers, steps, criteria, figures: FigureSet | None
+    folder: Path,
+    spec,
+    summary: dict,
+    rows,
+    controllers,
+    steps,
+    criteria,
+    figures: FigureSet | None,
+    lead: list[Section] = (),
+    title: str | None = None,
 ):
-    """``folder/report.html`` of a sweep (``figures`` kept with ``embed``; None: no figures)."""
+    """``folder/report.html`` of a sweep (``figures`` kept with ``embed``; None: no figures);
+    ``lead``: sections before the sweep's own (``wdr-control compare``'s table), ``title``
+    instead of "wdr-control sweep: <name>"."""
     notes = [f"{summary.get('scenarios', '-')} scenarios, seed {spec.seed}; criteria: {describe_criteria(criteria)}"]
     reach = summary.get("reach") or {}
     if reach:
@@ -47,7 +58,7 @@ def write_sweep_report(
         Table.of_rows("Per controller (pass where reachable: where the plant allows settling)", sweep_rows(summary)),
         Table.of_rows("By set-point change: a 30° and a 180° step are not pooled", step_rows(rows, controllers, steps)),
     ]
-    sections = [Section("Summary", tables=tables, notes=notes)]
+    sections = [*lead, Section("Summary", tables=tables, notes=notes)]
     if figures is not None and figures.saved:
         sections.append(Section("Figures", figures=list(figures.saved)))
-    return write_report(folder, f"wdr-control sweep: {spec.name}", sections, [f"sweep file {spec.path}"])
+    return write_report(folder, title or f"wdr-control sweep: {spec.name}", sections, [f"sweep file {spec.path}"])

@@ -284,6 +284,7 @@ def run_sweep(
     resume_options: tuple[str, ...] = (),
     allow_plugins: bool = True,
     fmt: str = "png",
+    report_lead: Callable[[dict, list[dict[str, Any]]], tuple[str, list]] | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its folder.
 
@@ -334,7 +335,8 @@ def run_sweep(
         raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
     where = _Engine(engine, workers, given_workers, scheduler, dashboard, allow_plugins)
     with results_folder(out if out else Path("results") / spec.name, "sweep", force) as held:
-        return _run_sweep(spec, held, where, resume, (plots, fmt), log, progress, controllers, resume_options)
+        plot_opts = (plots, fmt, report_lead)
+        return _run_sweep(spec, held, where, resume, plot_opts, log, progress, controllers, resume_options)
 
 
 @dataclass(frozen=True)
@@ -458,7 +460,7 @@ def _run_sweep(spec, out, where: _Engine, resume, plots, log, progress, controll
     summary.update(engine=engine, workers=workers if not scheduler else None, wall_s=wall, ran=ran)
     names = ["summary.json"]
     if plots[0]:  # the figures and report.html
-        names += _plots(rows, spec, controllers, out, plots[1], clean_nan(summary), criteria)
+        names += _plots(rows, spec, controllers, out, plots[1], clean_nan(summary), criteria, plots[2])
     record_files(out, names)
     write_text(out, "summary.json", _json(clean_nan(summary)))
     return SweepResult(summary, out, rows, ran)
@@ -469,9 +471,10 @@ def _json(obj) -> str:
     return json.dumps(obj, indent=2, allow_nan=False, default=_json_default) + "\n"
 
 
-def _plots(rows, spec, controllers, out: Path, fmt: str, summary, criteria) -> list[str]:
+def _plots(rows, spec, controllers, out: Path, fmt: str, summary, criteria, lead=None) -> list[str]:
     """The figures (in ``fmt``) and ``report.html``, drawn into a
-    private folder inside ``out`` and moved in (never written through a link at their names)."""
+    private folder inside ``out`` and moved in (never written through a link at their names);
+    ``lead(summary, rows)`` gives the report's title and sections put before the sweep's own."""
     from ..output.sweep_plots import plot_sweep, setpoint_steps
     from ..output.sweep_report import write_sweep_report
 
@@ -479,7 +482,8 @@ def _plots(rows, spec, controllers, out: Path, fmt: str, summary, criteria) -> l
     try:
         steps = setpoint_steps(out / "cases", [r["scenario"] for r in rows])
         figs = plot_sweep(rows, spec, controllers, influential_keys(rows, spec), tmp, fmt, embed=True, steps=steps)
-        report = write_sweep_report(tmp, spec, summary, rows, controllers, steps, criteria, figs)
+        title, first = lead(summary, rows) if lead else (None, [])
+        report = write_sweep_report(tmp, spec, summary, rows, controllers, steps, criteria, figs, first, title)
         names = [p.name for p in figs.paths] + [report.name]
         for n in names:
             os.replace(tmp / n, out / n)

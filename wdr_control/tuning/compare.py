@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..output.folders import record_files, results_folder, write_text
+from ..output.report import Section, Table
 from ..output.toml_writer import dumps
 from ..settings import ControllerSpec, load_study, resolve_named_file
 from ..settings.sweep_file import SweepSpec
@@ -149,16 +150,38 @@ def run_compare(
         note = f"the base study of sweep {spec.name!r} with the compared controllers"
         write_text(held, "compare-base.toml", dumps(base, note))
         cspec = replace(spec, base_path=str(held / "compare-base.toml"), controllers=None)
+
+        def table_of(summary: dict, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+            study = load_study(held / "cases" / "0.toml")
+            specs = {c.name: c for c in study.controllers}
+            table = compare_table(summary, rows, names, ref, bootstrap, bootstrap_seed)
+            for row, (name, path) in zip(table, entries):
+                row["knew"] = knowledge(specs[name], study.model.name, row.pop("preview_s"))
+                row["file"] = str(path)
+                row["tuned"] = tuned_note(path) or "as shipped"
+            return table
+
+        def lead(summary: dict, rows: list[dict[str, Any]]) -> tuple[str, list[Section]]:
+            caption = (
+                f"Compared on {spec.name} (seed {spec.seed}): the paired IAE ratio to {ref} per scenario, "
+                f"median and a bootstrap {LEVEL:.0%} interval ({bootstrap} resamples, seed {bootstrap_seed})"
+            )
+            table = Table.of_rows(caption, format_compare(table_of(summary, rows), ref))
+            notes = [f"controller files: {', '.join(f'{n} = {p}' for n, p in entries)}"]
+            return f"wdr-control compare: {spec.name}", [Section("Compare", tables=[table], notes=notes)]
+
         res = run_sweep(
-            cspec, held, workers=workers, engine=engine, resume=resume, plots=plots, log=log, progress=progress
+            cspec,
+            held,
+            workers=workers,
+            engine=engine,
+            resume=resume,
+            plots=plots,
+            log=log,
+            progress=progress,
+            report_lead=lead,
         )
-        study = load_study(held / "cases" / "0.toml")
-        specs = {c.name: c for c in study.controllers}
-        table = compare_table(res.summary, res.rows, names, ref, bootstrap, bootstrap_seed)
-        for row, (name, path) in zip(table, entries):
-            row["knew"] = knowledge(specs[name], study.model.name, row.pop("preview_s"))
-            row["file"] = str(path)
-            row["tuned"] = tuned_note(path) or "as shipped"
+        table = table_of(res.summary, res.rows)
         doc = {
             "sweep": spec.name,
             "file": spec.path,
