@@ -11,7 +11,7 @@ from wdr_control.cli import main
 from wdr_control.errors import ConfigError
 from wdr_control.settings import ControllerSpec, load_study, read_toml
 from wdr_control.simulation import make_controller
-from wdr_control.tuning.score import Score, scalar
+from wdr_control.tuning.score import Score, from_summary, scalar
 from wdr_control.tuning.space import read_tune_space
 from wdr_control.tuning.tune import STUDY_NAME, _storage, require_optuna
 from wdr_control.tuning.tuned_file import TUNED_LINE, tuned_note, tuned_text
@@ -131,6 +131,34 @@ def test_score_is_lexicographic():
     higher_iae = Score(10, 0, 5, 8, 5000.0)
     assert scalar(base) < scalar(higher_iae) < scalar(one_pass_less) < scalar(one_lost)
     assert scalar(Score(10, 0, 5, 8, None)) > scalar(higher_iae)  # no IAE at all is the worst IAE
+    # criteria missed rank between the pass count and the IAE: nearer to passing beats a lower IAE
+    near = Score(10, 0, 0, 8, 5000.0, criteria_missed=12, criteria_judged=70)
+    far = Score(10, 0, 0, 8, 1.0, criteria_missed=40, criteria_judged=70)
+    assert scalar(near) < scalar(far)
+    assert scalar(Score(10, 0, 1, 8, 9e9, criteria_missed=70, criteria_judged=70)) < scalar(near)  # one pass more
+    assert scalar(Score(10, 0, 5, 8, 300.0, 3, 70)) < scalar(Score(10, 0, 5, 8, 10.0, 4, 70))
+
+
+def test_score_counts_the_criteria_missed_from_the_summary():
+    summary = {
+        "scenarios": 4,
+        "reach": {"not_assessed": []},
+        "controllers": {
+            "c": {
+                "runs": 4,
+                "passed": 1,
+                "lost_control": 0,
+                "reachable_runs": 3,
+                "passed_where_reachable": 1,
+                "lost_control_not_forced": 0,
+                "iae_deg_s": {"p50": 800.0},
+                "criteria_met": {"ok.settling_time_s": 4, "ok.overshoot_deg": 2, "ok.rudder_travel_deg_per_min": 1},
+            }
+        },
+    }
+    s = from_summary(summary, "c")
+    assert (s.criteria_missed, s.criteria_judged, s.passed, s.judged) == (0 + 2 + 3, 12, 1, 3)
+    assert s.value == pytest.approx(2 + (5 + 800 / 1800) / 13)
 
 
 def test_missing_optuna_names_the_extra(monkeypatch):

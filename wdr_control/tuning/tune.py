@@ -52,7 +52,9 @@ STARTUP_TRIALS = 10
 #: the scratch folder of the trial under way (removed after each trial)
 TRIAL_DIR = ".trial"
 #: the score columns of ``trials.csv``
-SCORE_COLUMNS = ("lost", "passed", "judged", "iae_p50_deg_s", "score")
+SCORE_COLUMNS = ("lost", "passed", "judged", "criteria_missed", "iae_p50_deg_s", "score")
+#: the definition of the score (:mod:`~wdr_control.tuning.score`); 2: criteria missed ranked before IAE
+SCORE_VERSION = 2
 
 
 def require_optuna():
@@ -111,8 +113,14 @@ def _distributions(optuna, space: TuneSpace) -> dict:
 
 
 def fingerprint(space: TuneSpace, spec: SweepSpec, seed: int) -> str:
-    """What decides a search (``--resume`` refuses another): the controller file, the training sweep, the seed."""
-    keep = {"controller": space.path.read_text(), "sweep": spec.fingerprint(), "seed": int(seed)}
+    """What decides a search (``--resume`` refuses another): the controller file, the training
+    sweep, the seed, the score's definition (:data:`SCORE_VERSION`)."""
+    keep = {
+        "controller": space.path.read_text(),
+        "sweep": spec.fingerprint(),
+        "seed": int(seed),
+        "score": SCORE_VERSION,
+    }
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -129,7 +137,8 @@ def header_lines(space: TuneSpace, spec: SweepSpec, seed: int, trials: int, best
         s = best["score"]
         lines.append(
             f"best trial {best['number']}: lost control (not forced) {s['lost']}, passed {s['passed']} of "
-            f"{s['judged']} where reachable, median IAE {_fmt(s['iae_p50_deg_s'], 1)} deg s, score {s['score']:.6f}"
+            f"{s['judged']} where reachable, criteria missed {s.get('criteria_missed', '-')}, median IAE "
+            f"{_fmt(s['iae_p50_deg_s'], 1)} deg s, score {s['score']:.6f}"
         )
     return lines
 
@@ -297,7 +306,8 @@ def _trials(optuna, study, job: _Search, done: list, log) -> tuple[list, int]:
         write_text(job.out, "trials.csv", trials_csv(done, job.space))
         log(
             f"trial {len(done) - 1} ({len(done)} of {job.trials}): lost {score.lost}, passed {score.passed} of "
-            f"{score.judged}, IAE p50 {_fmt(score.iae_p50_deg_s)} deg s, score {score.value:.4f}; best "
+            f"{score.judged}, criteria missed {score.criteria_missed}, IAE p50 {_fmt(score.iae_p50_deg_s)} deg s, "
+            f"score {score.value:.4f}; best "
             f"{best['score']['score']:.4f} (trial {best['number']}) [{time.perf_counter() - t_start:.0f} s]"
         )
     return done, ran
@@ -376,7 +386,8 @@ def convergence_png(done: list[dict[str, Any]]) -> bytes:
     ax.set_xlabel("completed trials")
     ax.set_ylabel("score (lower is better)")
     ax.set_title(
-        "score = lost x (runs + 1) + failed where reachable + m / (m + 1000 deg s), m = median IAE", fontsize=9
+        "score = lost x (runs + 1) + failed where reachable + (criteria missed + m / (m + 1000 deg s)) / (c + 1)",
+        fontsize=9,
     )
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right")
