@@ -82,17 +82,20 @@ def test_compare_on_a_tiny_sweep_writes_its_table(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_compare_report_leads_with_the_compare_table(tmp_path):
+def test_compare_report_leads_with_the_compare_table(tmp_path, capsys):
     """report.html of a compare: the compare table (paired ratio, what each knew, how it was
     tuned) before the sweep's own tables and figures, in one self-contained file."""
     sweep = tmp_path / "tiny.toml"
     sweep.write_text(TINY)
     out = tmp_path / "cmp"
     argv = ["compare", str(sweep), "--controllers", "lqi", "pid_paper", "--out", str(out), "--workers", "1"]
-    assert main([*argv, "--no-progress", "--bootstrap", "200"]) == 0
+    assert main([*argv, "--quiet", "--format", "svg", "--bootstrap", "200"]) == 0
+    printed = capsys.readouterr()
+    assert "IAE / IAE[lqi]" in printed.out and "results in" not in printed.out and printed.err == ""
+    assert sorted(p.name for p in out.glob("*.svg")) and not list(out.glob("*.png"))
     html = (out / "report.html").read_text()
     assert "<title>wdr-control compare: " in html or "wdr-control compare: " in html
     i_cmp, i_sweep = html.index("IAE / IAE[lqi] median [90 % CI]"), html.index("Per controller (pass where reachable")
     assert i_cmp < i_sweep
     assert "knew: preview; state; design model" in html and "as shipped" in html
-    assert html.count("<img") >= 3 and "http://" not in html and "https://" not in html
+    assert html.count("<img") >= 3 and "https://" not in html

@@ -8,7 +8,7 @@ from ..output.tables import format_rows
 from ..settings.sweep_file import find_sweep, load_sweep
 from ..sweep.engines import ENGINES
 from ..tuning.compare import LEVEL, format_compare, run_compare
-from .common import add_force
+from .common import add_force, add_format, add_quiet, quiet_logger
 from .sweep import _int_at_least, format_reach
 
 
@@ -46,8 +46,9 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--bootstrap-seed", type=_int_at_least(0), default=0, metavar="N", help="bootstrap seed (default 0)")
     p.add_argument("--resume", action="store_true", help="keep the finished rows of DIR/runs.csv, run the rest")
-    p.add_argument("--no-plots", action="store_true", help="skip the sweep's PNG plots")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-plots", action="store_true", help="skip the sweep's figures and report.html")
+    add_format(p)
+    add_quiet(p, "no progress bar on stderr")
     add_force(p)
     p.set_defaults(func=cmd_compare)
 
@@ -68,7 +69,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         resume=args.resume,
         force=args.force,
         plots=not args.no_plots,
-        progress=not args.no_progress,
+        progress=not (args.no_progress or args.quiet),
+        log=quiet_logger(args),
+        fmt=args.format,
     )
     print()
     print(
@@ -78,5 +81,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     )
     print(format_rows(format_compare(res.table, res.reference)))
     print(format_reach(res.summary))
-    print(f"\nresults in {res.out}/ (compare.json, compare.csv, runs.csv, summary.json, cases/)")
+    if not args.quiet:
+        figures = f", {args.format.upper()} figures, report.html" if not args.no_plots else ""
+        print(f"\nresults in {res.out}/ (compare.json, compare.csv, runs.csv, summary.json, cases/{figures})")
     return 0

@@ -120,6 +120,7 @@ def run_compare(
     plots: bool = True,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    fmt: str = "png",
 ) -> CompareResult:
     """Run ``controllers`` (``NAME=FILE`` or ``FILE`` each) on the sweep ``spec`` and write
     ``compare.json`` and ``compare.csv`` beside the sweep's own files (``runs.csv``, ``cases/``,
@@ -180,6 +181,7 @@ def run_compare(
             log=log,
             progress=progress,
             report_lead=lead,
+            fmt=fmt,
         )
         table = table_of(res.summary, res.rows)
         doc = {
