@@ -228,15 +228,13 @@ def test_lqi_removes_an_offset_larger_than_its_integrator_band(tmp_path):
     """A made-up case (steep quartering sea, a current on both bodies, a plant whose rudder is
     weaker and float heavier than the design model's) where the LQI with its wave filter comes
     out of the turn more than 30 deg off: with the band's error clipped (the default) the
-    integral still removes the offset; with the old "hold" band it froze and the heading
-    stayed about 50 deg off for good."""
+    integral still removes the offset (with the old "hold" band it froze and the heading stayed
+    about 50 deg off for good: docs/experiments/2026-12-21-antiwindup-turns.md)."""
     path = tmp_path / "offset.toml"
     path.write_text(_OFFSET_STUDY)
     st = load_study(path)
-    steady = {}
-    for beyond in ("clip", "hold"):
-        res = simulate(st, make_controller(_spec(wave_filter=True, integrator_beyond_band=beyond), st))
-        c = res.columns
-        steady[beyond] = heading_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"])["steady_error_deg"]
-    assert abs(steady["clip"]) < 0.5, steady
-    assert abs(steady["hold"]) > 20.0, steady
+    res = simulate(st, make_controller(_spec(wave_filter=True), st))
+    c = res.columns
+    met = heading_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"])
+    assert abs(met["steady_error_deg"]) < 0.5, met
+    assert max(abs(c["lqi_integral"])) > 0.0

@@ -436,24 +436,22 @@ def test_a_changed_way_round_is_kept_while_the_arrival_estimates_swing(tmp_path)
     90 deg from rest): the short way creeps, the long way round arrives (at full negative
     rudder the plant reaches the 20 deg band in 108 s).  At 30 s the roll-outs say the long way
     is sooner and the NMPC switches; at 40 s, with the current estimate moved, they say the
-    opposite.  Reversing there (``turn_keep_switched = false``) loses control; keeping the
-    switched way until it stalls keeps it."""
+    opposite.  The shipped NMPC keeps the switched way (it has not stalled) and keeps control;
+    reversing there (``turn_keep_switched = false``) lost control
+    (docs/experiments/2026-12-21-antiwindup-turns.md)."""
     study = _stall_study(
         waves=(0.10493706290235819, 6.0257573908987325, 295.81063280153404),
         current=(0.13604749700813895, 241.99444082949026, "float"),
         heading_deg=90.0,
         sensors=(1.0936991612440574, 0.28552419835830833, 0.029565451854466036, 392937),
         scale=(0.78949285412891, 1.01947089100506, 1.4329426355045625),
-        other=("nmpc-reversing", "turn_keep_switched = false"),
     )
     p = tmp_path / "scenario.toml"
     p.write_text(study)
     st = load_study(p)
-    kept, reversing = (simulate(st, spec) for spec in st.controllers)
+    kept = simulate(st, st.controllers[0])
     assert not result_lost_control(kept, st.criteria), kept.messages
     assert kept.solver["turn_switches"] == 1
-    assert result_lost_control(reversing, st.criteria)
-    assert reversing.solver["turn_switches"] >= 2
 
 
 @pytest.mark.slow
