@@ -386,8 +386,9 @@ def convergence_png(done: list[dict[str, Any]]) -> bytes:
     ax.set_xlabel("completed trials")
     ax.set_ylabel("score (lower is better)")
     ax.set_title(
-        "score = lost x (runs + 1) + failed where reachable + (criteria missed + m / (m + 1000 deg s)) / (c + 1)",
-        fontsize=9,
+        "score = lost x (runs + 1) + failed where reachable + (criteria missed + m / (m + 1000 deg s)) / (c + 1)\n"
+        "m = median IAE, c = runs x criteria",
+        fontsize=8.5,
     )
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right")
