@@ -131,12 +131,8 @@ def test_score_is_lexicographic():
     higher_iae = Score(10, 0, 5, 8, 5000.0)
     assert scalar(base) < scalar(higher_iae) < scalar(one_pass_less) < scalar(one_lost)
     assert scalar(Score(10, 0, 5, 8, None)) > scalar(higher_iae)  # no IAE at all is the worst IAE
-    # criteria missed rank between the pass count and the IAE: nearer to passing beats a lower IAE
-    near = Score(10, 0, 0, 8, 5000.0, criteria_missed=12, criteria_judged=70)
-    far = Score(10, 0, 0, 8, 1.0, criteria_missed=40, criteria_judged=70)
-    assert scalar(near) < scalar(far)
-    assert scalar(Score(10, 0, 1, 8, 9e9, criteria_missed=70, criteria_judged=70)) < scalar(near)  # one pass more
-    assert scalar(Score(10, 0, 5, 8, 300.0, 3, 70)) < scalar(Score(10, 0, 5, 8, 10.0, 4, 70))
+    # the criteria missed are reported, not ranked
+    assert scalar(Score(10, 0, 5, 8, 300.0, 40, 70)) == scalar(Score(10, 0, 5, 8, 300.0, 3, 70))
 
 
 def test_score_counts_the_criteria_missed_from_the_summary():
@@ -158,7 +154,7 @@ def test_score_counts_the_criteria_missed_from_the_summary():
     }
     s = from_summary(summary, "c")
     assert (s.criteria_missed, s.criteria_judged, s.passed, s.judged) == (0 + 2 + 3, 12, 1, 3)
-    assert s.value == pytest.approx(2 + (5 + 800 / 1800) / 13)
+    assert s.value == pytest.approx(2 + 800 / 1800)
 
 
 def test_missing_optuna_names_the_extra(monkeypatch):

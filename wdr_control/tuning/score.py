@@ -5,17 +5,17 @@ Lexicographic, judged with the sweep's ``[criteria]`` (the same for every contro
 1. lost control where the plant does not force it (fewer is better);
 2. runs passing every criterion where the plant allows it (more is better; every run when the
    reach instrument assessed no scenario);
-3. criteria missed, counted over every run and criterion (fewer is better): between two
-   candidates that pass as many runs (in a hard training sweep, often none) the one nearer to
-   passing ranks first, instead of the one with the lower IAE (which rewards a rudder that
-   works harder than the rudder-activity criteria allow);
-4. the median IAE (deg s) of the controlled heading over the runs that did not diverge.
+3. the median IAE (deg s) of the controlled heading over the runs that did not diverge.
 
-:func:`scalar` folds the four into one number, lower is better, that keeps this order
-exactly: ``lost * (n + 1) + failed + (missed + m / (m + IAE_SCALE_DEG_S)) / (c + 1)`` with
-``n`` the runs, ``failed`` the reachable runs that did not pass, ``missed`` the criteria
-missed of ``c`` judged (runs x criteria) and ``m`` the median IAE, so one lost run outweighs
-every pass count, one pass outweighs any count of criteria and one criterion any IAE.  Optuna's TPE sampler ranks
+:func:`scalar` folds the three into one number, lower is better, that keeps this order
+exactly: ``lost * (n + 1) + failed + m / (m + IAE_SCALE_DEG_S)`` with ``n`` the runs,
+``failed`` the reachable runs that did not pass and ``m`` the median IAE, so one lost run
+outweighs every pass count and one pass outweighs any IAE.
+
+The criteria missed (summed over every run and criterion) are counted and reported beside the
+score, not ranked: a search that ranked them between the pass count and the IAE picked a
+calmer LQI that passed 39 held-out scenarios instead of 53
+(docs/experiments/2026-12-21-antiwindup-turns.md).  Optuna's TPE sampler ranks
 trials (it splits them into a better and a worse group by their score), so the fold's scale
 does not steer the search, only its order does.
 """
@@ -38,7 +38,7 @@ class Score:
     passed: int  #: passed where reachable (or of all runs, see :attr:`judged`)
     judged: int  #: the runs ``passed`` counts over (reachable runs, or all)
     iae_p50_deg_s: float | None
-    criteria_missed: int = 0  #: criteria missed, summed over every run
+    criteria_missed: int = 0  #: criteria missed, summed over every run (reported, not ranked)
     criteria_judged: int = 0  #: runs x criteria
 
     @property
@@ -53,8 +53,7 @@ def scalar(s: Score) -> float:
     """The lexicographic score as one number (lower is better; the module docstring)."""
     m = s.iae_p50_deg_s
     iae_term = 1.0 if m is None or not math.isfinite(m) else m / (m + IAE_SCALE_DEG_S)
-    near = (s.criteria_missed + iae_term) / (s.criteria_judged + 1)
-    return s.lost * (s.runs + 1) + (s.judged - s.passed) + near
+    return s.lost * (s.runs + 1) + (s.judged - s.passed) + iae_term
 
 
 def from_summary(summary: dict, controller: str) -> Score:

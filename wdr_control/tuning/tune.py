@@ -53,8 +53,6 @@ STARTUP_TRIALS = 10
 TRIAL_DIR = ".trial"
 #: the score columns of ``trials.csv``
 SCORE_COLUMNS = ("lost", "passed", "judged", "criteria_missed", "iae_p50_deg_s", "score")
-#: the definition of the score (:mod:`~wdr_control.tuning.score`); 2: criteria missed ranked before IAE
-SCORE_VERSION = 2
 
 
 def require_optuna():
@@ -114,12 +112,11 @@ def _distributions(optuna, space: TuneSpace) -> dict:
 
 def fingerprint(space: TuneSpace, spec: SweepSpec, seed: int) -> str:
     """What decides a search (``--resume`` refuses another): the controller file, the training
-    sweep, the seed, the score's definition (:data:`SCORE_VERSION`)."""
+    sweep, the seed."""
     keep = {
         "controller": space.path.read_text(),
         "sweep": spec.fingerprint(),
         "seed": int(seed),
-        "score": SCORE_VERSION,
     }
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -386,9 +383,7 @@ def convergence_png(done: list[dict[str, Any]]) -> bytes:
     ax.set_xlabel("completed trials")
     ax.set_ylabel("score (lower is better)")
     ax.set_title(
-        "score = lost x (runs + 1) + failed where reachable + (criteria missed + m / (m + 1000 deg s)) / (c + 1)\n"
-        "m = median IAE, c = runs x criteria",
-        fontsize=8.5,
+        "score = lost x (runs + 1) + failed where reachable + m / (m + 1000 deg s), m = median IAE", fontsize=9
     )
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right")
