@@ -213,3 +213,26 @@ def test_resume_refuses_another_seed_and_an_empty_folder(files, tmp_path, capsys
     assert "another controller file, training sweep or seed" in capsys.readouterr().err
     assert _tune(sweep, ctl, tmp_path / "empty", "--resume") == 2
     assert "no search to resume" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_trial_with_the_known_reach_scores_and_rows_as_one_that_computes_it(files, tmp_path):
+    """The constant-rudder reach depends on the scenario only: ``tune`` computes it in its first
+    trial and passes it to the others; a trial given it has the same score and the same rows
+    (every column but the machine's) as one that computes it."""
+    from wdr_control.settings.sweep_file import load_sweep
+    from wdr_control.sweep import known_reach
+    from wdr_control.sweep.worker import MACHINE_COLUMNS, REACH_COLUMNS
+    from wdr_control.tuning.tune import evaluate
+
+    sweep, ctl = files
+    spec, space = load_sweep(sweep), read_tune_space(ctl)
+    values = {"q_heading": 2.0, "integrator_band_deg": 20.0}
+    first, rows = evaluate(space, spec, values, tmp_path / "a", 1, "local")
+    reach = known_reach(rows)
+    assert sorted(reach) == [0, 1] and all(r["settle_band_s"] is not None for r in reach.values())
+    again, rows2 = evaluate(space, spec, values, tmp_path / "b", 1, "local", reach)
+    assert again == first
+    keep = [c for c in rows[0] if c not in MACHINE_COLUMNS + ("study",)]
+    assert [{c: r[c] for c in keep} for r in rows] == [{c: r[c] for c in keep} for r in rows2]
+    assert all(r[c] == rows[i][c] for i, r in enumerate(rows2) for c in REACH_COLUMNS)

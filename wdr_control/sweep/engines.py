@@ -44,13 +44,19 @@ def _init_local_worker() -> None:
     watch_parent()
 
 
-def run_inline(jobs: Iterable[tuple[int, Path]], allow_plugins: bool = True) -> Iterator[tuple[int, list[dict]]]:
+#: the known constant-rudder reach of scenarios by index (:func:`~.worker.run_case`'s ``reach``)
+KnownReach = dict[int, dict]
+
+
+def run_inline(
+    jobs: Iterable[tuple[int, Path]], allow_plugins: bool = True, reach: KnownReach | None = None
+) -> Iterator[tuple[int, list[dict]]]:
     for index, path in jobs:
-        yield index, run_case(path, allow_plugins=allow_plugins)
+        yield index, run_case(path, allow_plugins=allow_plugins, reach=(reach or {}).get(index))
 
 
 def run_local(
-    jobs: Iterable[tuple[int, Path]], workers: int, allow_plugins: bool = True
+    jobs: Iterable[tuple[int, Path]], workers: int, allow_plugins: bool = True, reach: KnownReach | None = None
 ) -> Iterator[tuple[int, list[dict]]]:
     """A pool of ``workers`` fresh Python processes ("spawn": CasADi objects are not
     inherited; each worker loads the compiled functions from the disk cache once).  A worker
@@ -69,7 +75,8 @@ def run_local(
                 except StopIteration:
                     more = False
                     break
-                pending[pool.submit(run_case, str(path), None, allow_plugins)] = index
+                known = (reach or {}).get(index)
+                pending[pool.submit(run_case, str(path), None, allow_plugins, known)] = index
             if not pending:
                 break
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -92,10 +99,10 @@ def _processes(pool: ProcessPoolExecutor) -> list:
     return list((getattr(pool, "_processes", None) or {}).values())
 
 
-def _dask_case(path: str, text: str, allow_plugins: bool = True) -> list[dict]:
+def _dask_case(path: str, text: str, allow_plugins: bool = True, reach: dict | None = None) -> list[dict]:
     """A task of the local Dask cluster: its worker exits when the sweep dies."""
     watch_parent()
-    return run_case(path, text, allow_plugins)
+    return run_case(path, text, allow_plugins, reach)
 
 
 def connect(scheduler: str):
@@ -151,6 +158,7 @@ def run_dask(
     scheduler: str | None = None,
     dashboard: bool = False,
     allow_plugins: bool = True,
+    reach: KnownReach | None = None,
 ) -> Iterator[tuple[int, list[dict]]]:
     """Dask distributed: submit to the cluster at ``scheduler`` or start a TLS-secured
     ``LocalCluster`` of ``workers`` single-threaded processes (:func:`local_cluster`).  Each
@@ -189,6 +197,7 @@ def run_dask(
                 str(path),
                 Path(path).read_text(),
                 allow_plugins,
+                (reach or {}).get(index),
                 key=f"wdr-case-{index}-{os.getpid()}",
                 pure=False,
             )

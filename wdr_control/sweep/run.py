@@ -285,6 +285,7 @@ def run_sweep(
     allow_plugins: bool = True,
     fmt: str = "png",
     report_lead: Callable[[dict, list[dict[str, Any]]], tuple[str, list]] | None = None,
+    reach: dict[int, dict] | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its folder.
 
@@ -318,6 +319,12 @@ def run_sweep(
         Options the printed resume command repeats (e.g. ``("--no-plugins",)``).
     fmt : "png", "pdf" or "svg"
         Format of the figures (``report.html`` embeds them).
+    report_lead : callable, optional
+        ``(summary, rows) -> (title, sections)`` put before the report's own (``compare``).
+    reach : dict, optional
+        The scenarios' constant-rudder reach by index, when known from an earlier sweep of the
+        same scenarios (:func:`known_reach`; ``tune`` passes its first trial's): not computed
+        again.  It depends on the scenario only, so the rows are the same either way.
 
     Raises
     ------
@@ -333,7 +340,7 @@ def run_sweep(
     controllers = spec_controllers(spec)
     if not controllers:
         raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
-    where = _Engine(engine, workers, given_workers, scheduler, dashboard, allow_plugins)
+    where = _Engine(engine, workers, given_workers, scheduler, dashboard, allow_plugins, reach)
     with results_folder(out if out else Path("results") / spec.name, "sweep", force) as held:
         plot_opts = (plots, fmt, report_lead)
         return _run_sweep(spec, held, where, resume, plot_opts, log, progress, controllers, resume_options)
@@ -349,14 +356,16 @@ class _Engine:
     scheduler: str | None
     dashboard: bool
     allow_plugins: bool
+    #: the scenarios' constant-rudder reach when known (:func:`known_reach`), by index
+    reach: dict[int, dict] | None = None
 
     def stream(self, jobs: Iterator[tuple[int, Path]]) -> Iterator[tuple[int, list[dict]]]:
         """``(index, rows)`` of each scenario as it finishes."""
         if self.name == "dask":
-            return run_dask(jobs, self.workers, self.scheduler, self.dashboard, self.allow_plugins)
+            return run_dask(jobs, self.workers, self.scheduler, self.dashboard, self.allow_plugins, self.reach)
         if self.workers == 1:
-            return run_inline(jobs, self.allow_plugins)
-        return run_local(jobs, self.workers, self.allow_plugins)
+            return run_inline(jobs, self.allow_plugins, self.reach)
+        return run_local(jobs, self.workers, self.allow_plugins, self.reach)
 
 
 def _run_sweep(spec, out, where: _Engine, resume, plots, log, progress, controllers, options) -> SweepResult:
@@ -490,6 +499,12 @@ def _plots(rows, spec, controllers, out: Path, fmt: str, summary, criteria, lead
         return names
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def known_reach(rows: list[dict[str, Any]]) -> dict[int, dict]:
+    """The constant-rudder reach of each scenario of a sweep's rows (:data:`REACH_COLUMNS`
+    without their prefix), for :func:`run_sweep`'s ``reach``."""
+    return {r["scenario"]: {c.partition(".")[2]: r.get(c) for c in REACH_COLUMNS} for r in rows}
 
 
 def _fingerprint(meta: Path) -> str | None:

@@ -87,7 +87,9 @@ def flatten(entry: dict) -> dict[str, Any]:
     return row
 
 
-def run_case(path: str | Path, text: str | None = None, allow_plugins: bool = True) -> list[dict[str, Any]]:
+def run_case(
+    path: str | Path, text: str | None = None, allow_plugins: bool = True, reach: dict[str, Any] | None = None
+) -> list[dict[str, Any]]:
     """Run every controller of one case study; one row (dict of scalars) per controller.
 
     Parameters
@@ -101,6 +103,11 @@ def run_case(path: str | Path, text: str | None = None, allow_plugins: bool = Tr
         False refuses ``type = "python"`` controllers (``sweep --no-plugins``; the command also
         refuses them in the base study before any scenario runs,
         :func:`~wdr_control.settings.sweep_file.refuse_plugins`).
+    reach : dict, optional
+        The scenario's constant-rudder reach (the :data:`REACH_COLUMNS` without their
+        ``reach.`` prefix) when it is known already: it depends on the scenario only (plant,
+        sea, set point, criteria), not on the controllers, so ``tune`` computes it in its first
+        trial and passes it to the others.  None: computed here.
     """
     if text is not None and not Path(path).is_file():
         import tempfile
@@ -108,14 +115,14 @@ def run_case(path: str | Path, text: str | None = None, allow_plugins: bool = Tr
         with tempfile.TemporaryDirectory() as tmp:
             p = Path(tmp) / Path(path).name
             p.write_text(text)
-            return _run(p, allow_plugins)
-    return _run(Path(path), allow_plugins)
+            return _run(p, allow_plugins, reach)
+    return _run(Path(path), allow_plugins, reach)
 
 
-def _run(path: Path, allow_plugins: bool = True) -> list[dict[str, Any]]:
+def _run(path: Path, allow_plugins: bool = True, known: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     with compile_cache.recording_builds() as builds:
         rows, study = _run_controllers(path, allow_plugins)
-        reach = constant_rudder_reach(study) or {}
+        reach = known if known is not None else (constant_rudder_reach(study) or {})
     for r in rows:
         r.update({col: reach.get(col.partition(".")[2]) for col in REACH_COLUMNS})
         r["builds"] = " ".join(builds.names)

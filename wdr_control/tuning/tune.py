@@ -39,7 +39,7 @@ from ..output.folders import record_files, results_folder, write_text
 from ..output.toml_writer import dumps
 from ..settings import resolve_named_file
 from ..settings.sweep_file import SweepSpec
-from ..sweep import run_sweep
+from ..sweep import known_reach, run_sweep
 from ..sweep.scenarios import base_document
 from .score import Score, from_summary
 from .space import TuneSpace, read_tune_space
@@ -205,6 +205,9 @@ class _Search:
     engine: str
     seed: int
     out: Path
+    #: the training scenarios' constant-rudder reach, from this process's first trial on (the
+    #: same in every trial: it depends on the scenario, not on the candidate)
+    reach: dict[int, dict] | None = None
 
     @property
     def journal(self) -> Path:
@@ -287,13 +290,15 @@ def _trials(optuna, study, job: _Search, done: list, log) -> tuple[list, int]:
         values = {k: v if isinstance(v, int) else round_significant(float(v)) for k, v in trial.params.items()}
         t_start = time.perf_counter()
         try:
-            score = evaluate(job.space, job.spec, values, job.out / TRIAL_DIR, job.workers, job.engine)
+            score, rows = evaluate(job.space, job.spec, values, job.out / TRIAL_DIR, job.workers, job.engine, job.reach)
         except WdrControlError as exc:
             study.tell(trial, state=state.FAIL)
             if not done:
                 raise  # the first candidate fails: the files, not the values, are wrong
             log(f"trial #{trial.number}: failed ({exc}); left out")
             continue
+        if job.reach is None:
+            job.reach = known_reach(rows)
         trial.set_user_attr("values", values)
         trial.set_user_attr("score", score.as_dict())
         study.tell(trial, score.value)
@@ -310,9 +315,18 @@ def _trials(optuna, study, job: _Search, done: list, log) -> tuple[list, int]:
     return done, ran
 
 
-def evaluate(space: TuneSpace, spec: SweepSpec, values: dict[str, Any], scratch: Path, workers, engine: str) -> Score:
+def evaluate(
+    space: TuneSpace,
+    spec: SweepSpec,
+    values: dict[str, Any],
+    scratch: Path,
+    workers,
+    engine: str,
+    reach: dict[int, dict] | None = None,
+) -> tuple[Score, list[dict[str, Any]]]:
     """Run one candidate (``values`` in the file ``space.path``) on every scenario of ``spec``
-    with the sweep's runner, in the scratch folder ``scratch`` (replaced); its score."""
+    with the sweep's runner, in the scratch folder ``scratch`` (replaced); its score and the
+    sweep's rows.  ``reach``: the scenarios' known constant-rudder reach (not computed again)."""
     shutil.rmtree(scratch, ignore_errors=True)
     scratch.mkdir(parents=True)
     name = space.path.stem
@@ -331,8 +345,9 @@ def evaluate(space: TuneSpace, spec: SweepSpec, values: dict[str, Any], scratch:
         plots=False,
         log=lambda *a: None,
         progress=False,
+        reach=reach,
     )
-    return from_summary(res.summary, name)
+    return from_summary(res.summary, name), res.rows
 
 
 def _complete(study, state) -> list[dict[str, Any]]:
