@@ -141,3 +141,20 @@ def test_bad_input_subprocess_has_no_traceback(tmp_path):
 def test_help_mentions_units():
     r = subprocess.run([sys.executable, "-m", "wdr_control.cli", "run", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "metrics.json" in r.stdout
+
+
+@pytest.mark.parametrize("config", ["lqi", "nmpc"])
+def test_a_model_based_controller_in_calm_water_is_one_line_exit_2(tmp_path, capsys, config):
+    """Calm water gives a wave glider no thrust, so there is no straight-running trim to design
+    the LQI or the NMPC's safe controller at: one line saying so, exit 2, no results (the NMPC's
+    set-up used to end in a numpy traceback)."""
+    p = tmp_path / "calm.toml"
+    p.write_text(
+        f'name = "calm"\nduration_s = 30.0\n[setpoint]\nheading_deg = 30.0\n'
+        f'[[controllers]]\nname = "c"\nconfig = "{config}"\n'
+    )
+    out = tmp_path / "res"
+    assert main(["run", str(p), "--out", str(out), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "calm water" in err[0] and "[waves]" in err[0], err
+    assert not out.exists()

@@ -46,8 +46,11 @@ def fastest_mode_along(pred: PredictionModel, X, rudder, current, yaw_bias, env)
         return 0j
     rudder = np.broadcast_to(np.asarray(rudder, float).ravel(), (m,)) if np.ndim(rudder) else float(rudder)
     args = (np.asarray(current, float), np.asarray(yaw_bias, float), np.asarray(env, float))
-    A = np.array(_jacobian_map(pred, m)(X, rudder, *args)[1])
-    eig = np.linalg.eigvals(A.reshape(nx, m, nx).transpose(1, 0, 2)).ravel()
+    A = np.array(_jacobian_map(pred, m)(X, rudder, *args)[1]).reshape(nx, m, nx).transpose(1, 0, 2)
+    A = A[np.isfinite(A).all(axis=(1, 2))]  # a state where the model has no derivative (at rest in calm water)
+    if len(A) == 0:
+        return 0j
+    eig = np.linalg.eigvals(A).ravel()
     eig = eig[np.isfinite(eig) & (eig.real < 0.0)]
     return complex(eig[np.argmax(abs(eig))]) if eig.size else 0j
 

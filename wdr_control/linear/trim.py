@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import TrimError
-from ..model import IX, OUTPUT_NAMES, ModelParams
+from ..model import ENV_IX, IX, OUTPUT_NAMES, ModelParams
 from .functions import model_functions
 
 MIN_SPEED = 1e-3  # m/s: below this there is no steering way (calm water gives no thrust)
@@ -65,6 +65,16 @@ class Trim:
         }
 
 
+def _refuse_calm_water(env: np.ndarray, heading_rad: float) -> None:
+    """:class:`TrimError` for a sea without waves: no thrust, and Newton would only meet the
+    model's NaNs at rest."""
+    if not env[ENV_IX["wave_amp_m"]] > 0.0:
+        raise TrimError(
+            f"no steady straight running at heading {math.degrees(heading_rad):.1f} deg: calm water gives a wave "
+            "glider no thrust (a model-based controller needs a [waves] table in the study)"
+        )
+
+
 def trim(P: ModelParams, env: np.ndarray, heading_rad: float = 0.0, *, tol: float = 1e-8) -> Trim:
     """Steady straight running at float heading ``heading_rad`` (rad) in environment ``env``
     (:func:`wdr_control.model.make_env`).
@@ -84,8 +94,9 @@ def trim(P: ModelParams, env: np.ndarray, heading_rad: float = 0.0, *, tol: floa
 
     Raises :class:`TrimError` with the reason when no
     trim exists within the rudder limit."""
-    fn = model_functions(P)
     env = np.asarray(env, dtype=float).ravel()
+    _refuse_calm_water(env, heading_rad)
+    fn = model_functions(P)
     pp = np.concatenate([[heading_rad], env])
     best = None
     for u0 in (0.3, 0.5, 0.15):

@@ -127,6 +127,15 @@ class NMPC(Controller):
         """The prediction model, the estimator, every transcription a run may use, the safe
         controller, the planner and the rules (compiled on a cold cache)."""
         P = self.P
+        #: the safe controller (at this period on the same design model), built first: a sea
+        #: without a straight-running trim (calm water) is refused before anything is compiled.
+        #: It has the structure the NMPC's hand-over rules were designed and tested with: it
+        #: takes over mid-manoeuvre from the vehicle's state (``follow``), so it regulates to the
+        #: set point directly (no reference prefilter) and integrates whenever the rudder is
+        #: free (no error band)
+        self.backup: SafeController = SAFE_CONTROLLERS[self.safe_kind](
+            f"{name}-safe", {"period_s": self.period_s, "target": self.target, **SAFE_STRUCTURE}, context
+        )
         # the CasADi graphs and compiled functions come from the process's memo (.memo): they
         # depend on the design model and the settings only; this controller's sea is its own
         self.pred = memo.prediction_model(P, context.env_nominal, self.current_on_glider)
@@ -155,13 +164,6 @@ class NMPC(Controller):
         #: on a cold cache compiled) here, before the first sample
         self._predictions = {n: self._make_prediction(n) for n in step_count.counts()}
         ms, qp = self._predictions[self.substeps]
-        #: the safe controller (at this period on the same design model), in the structure the
-        #: NMPC's hand-over rules were designed and tested with: it takes over mid-manoeuvre from
-        #: the vehicle's state (``follow``), so it regulates to the set point directly (no
-        #: reference prefilter) and integrates whenever the rudder is free (no error band)
-        self.backup: SafeController = SAFE_CONTROLLERS[self.safe_kind](
-            f"{name}-safe", {"period_s": self.period_s, "target": self.target, **SAFE_STRUCTURE}, context
-        )
         #: every sensor checked: an invalid channel is held at its last valid sample and the
         #: EKF does not update from it (counted as a sensor fault)
         self.sensor_gate = SensorGate.for_context(context)
