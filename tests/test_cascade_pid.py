@@ -56,3 +56,13 @@ def test_cascade_settles_with_zero_steady_error_in_a_current(study):
         assert abs(m["steady_error_deg"]) < 0.3, m
     whole = heading_metrics(c["t_s"], c["psi_float_deg"], c["setpoint_deg"], res.change_times or (0.0,))
     assert abs(whole["steady_error_deg"]) < 0.3
+
+
+def test_cascade_says_so_when_the_study_targets_the_glider():
+    from dataclasses import replace
+
+    st = load_study(study_file("default"))
+    assert make_controller(_spec(), st).messages() == []
+    glider = replace(st, setpoint=replace(st.setpoint, target="glider"))
+    (msg,) = make_controller(_spec(), glider).messages()
+    assert msg.startswith("cascade:") and "glider" in msg and "float heading" in msg

@@ -109,6 +109,9 @@ class CascadePID(Controller):
         self.setpoint_step = math.radians(rate) * self.period_s  # rad per sample
         self.antiwindup = ConditionalIntegrator.from_settings(r, INTEGRATOR_BAND_DEG)
         self.target = r.string("target", "float", choices=("float",))
+        sp = context.setpoint
+        #: the body the study's set point targets (the cascade controls the float whatever it is)
+        self.study_target = sp.target if sp is not None else "float"
         r.raw("description")
         r.finish()
         self.gains = CascadeGains(kp_o, ki_o, kp_i, kd_i, self.period_s)
@@ -141,6 +144,15 @@ class CascadePID(Controller):
             self.z = self.antiwindup.update(self.z, e_F, v, v_sat, g.ki_o, self.period_s)
         u = g.kp_i * wrap_pi(self.glider_setpoint - meas.psi_glider) - g.kd_i * meas.r_glider
         return max(-self.limit, min(self.limit, u))
+
+    def messages(self) -> list[str]:
+        """A set point on the glider's heading: said, since the cascade steers the float's."""
+        if self.study_target == self.target:
+            return []
+        return [
+            f"{self.name}: the study's set point targets the {self.study_target} heading; the cascade PID "
+            f"controls the {self.target} heading (its outer loop) and is judged on it"
+        ]
 
     def log(self) -> dict[str, float]:
         gsp = 0.0 if self.glider_setpoint is None else self.glider_setpoint
