@@ -130,3 +130,17 @@ def test_readme_study_example_is_a_valid_study(tmp_path):
     p.write_text(block)
     st = load_study(p)
     assert [c.name for c in st.controllers] == ["pid-paper", "rudder-steps"]
+
+
+def test_the_module_map_of_develop_md_names_every_module():
+    """docs/develop.md's "Layers" table says what each module holds: every module of the
+    package is named there (a new module is a new entry)."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).parents[1]
+    doc = re.sub(r"```.*?```", "", (root / "docs" / "develop.md").read_text(), flags=re.S)  # no code blocks
+    named = {w for t in re.findall(r"`([^`]+)`", doc) for w in re.findall(r"[A-Za-z_][A-Za-z0-9_]*", t)}
+    modules = [p for p in (root / "wdr_control").rglob("*.py") if p.stem not in ("__init__", "__main__")]
+    missing = sorted(str(p.relative_to(root)) for p in modules if p.stem not in named)
+    assert not missing, missing
