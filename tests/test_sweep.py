@@ -315,3 +315,28 @@ def test_table_shows_no_reach_counts_when_nothing_was_assessed():
     row = format_table(summary(True)).splitlines()[-1].split()
     assert row[3:6] == ["50", "%", "-"] and row[9] == "-", row  # pass rate, where reachable; not forced
     assert "1 of 2" in format_table(summary(False))
+
+
+@pytest.mark.slow
+def test_a_kept_pool_serves_several_sweeps_and_is_stopped_by_an_interrupt(sweep_file, reference, tmp_path, monkeypatch):
+    """``tune`` keeps one process pool for its whole search (:class:`LocalPool`): two sweeps on
+    it run on the same worker processes and give the reference rows; an interrupted sweep
+    stops it, and the next sweep on it starts fresh workers."""
+    from wdr_control.sweep import run_sweep
+    from wdr_control.sweep.engines import LocalPool
+
+    spec = load_sweep(sweep_file)
+    quiet = {"plots": False, "progress": False, "log": lambda *a: None, "workers": 2}
+    with LocalPool(2) as pool:
+        a = run_sweep(spec, tmp_path / "a", pool=pool, **quiet)
+        b = run_sweep(spec, tmp_path / "b", pool=pool, **quiet)
+        assert _rows(tmp_path / "a") == _rows(reference) == _rows(tmp_path / "b")
+        pids = {r["worker"] for r in a.rows}
+        assert pids == {r["worker"] for r in b.rows} and len(pids) <= 2
+        monkeypatch.setenv(STOP_AFTER_ENV, "1")
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(spec, tmp_path / "c", pool=pool, **quiet)
+        monkeypatch.delenv(STOP_AFTER_ENV)
+        d = run_sweep(spec, tmp_path / "d", pool=pool, **quiet)
+        assert not pids & {r["worker"] for r in d.rows}
+        assert _rows(tmp_path / "d") == _rows(reference)

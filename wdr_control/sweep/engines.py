@@ -55,18 +55,67 @@ def run_inline(
         yield index, run_case(path, allow_plugins=allow_plugins, reach=(reach or {}).get(index))
 
 
-def run_local(
-    jobs: Iterable[tuple[int, Path]], workers: int, allow_plugins: bool = True, reach: KnownReach | None = None
-) -> Iterator[tuple[int, list[dict]]]:
-    """A pool of ``workers`` fresh Python processes ("spawn": CasADi objects are not
-    inherited; each worker loads the compiled functions from the disk cache once).  A worker
-    that dies (killed, out of memory) raises ``BrokenProcessPool`` here."""
+def _new_pool(workers: int) -> ProcessPoolExecutor:
+    """``workers`` fresh Python processes ("spawn": CasADi objects are not inherited; each
+    worker loads the compiled functions from the disk cache once)."""
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_local_worker)
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Shut the pool down and end its workers (a scenario under way is dropped)."""
+    procs = _processes(pool)
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:  # the workers this pool started
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+
+
+class LocalPool:
+    """A process pool kept across several sweeps of one command (``tune``: one per search
+    instead of one per trial, so the workers import the toolkit and build what the memo keeps
+    once).  A context manager; a sweep that ends abnormally (interrupt, a dead worker) stops
+    it, and the next sweep given it starts a fresh one."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = _new_pool(self.workers)
+        return self._pool
+
+    def stop(self) -> None:
+        if self._pool is not None:
+            _stop_pool(self._pool)
+            self._pool = None
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def run_local(
+    jobs: Iterable[tuple[int, Path]],
+    workers: int,
+    allow_plugins: bool = True,
+    reach: KnownReach | None = None,
+    kept: LocalPool | None = None,
+) -> Iterator[tuple[int, list[dict]]]:
+    """A pool of ``workers`` fresh Python processes (:func:`_new_pool`), or the processes of
+    ``kept`` (a :class:`LocalPool` of as many workers), left running when the sweep ends
+    normally.  A worker that dies (killed, out of memory) raises ``BrokenProcessPool`` here."""
+    pool = kept.executor() if kept is not None else _new_pool(workers)
     # keep at most 2 per worker queued, so an interrupt leaves little to cancel
     pending = {}
     queue = iter(jobs)
     more = True
+    finished = False
     try:
         while more or pending:
             while more and len(pending) < 2 * workers:
@@ -83,16 +132,14 @@ def run_local(
             for fut in done:
                 index = pending.pop(fut)
                 yield index, fut.result()
+        finished = True
     finally:
         for fut in pending:
             fut.cancel()
-        procs = _processes(pool)
-        pool.shutdown(wait=False, cancel_futures=True)
-        for p in procs:  # the workers this pool started; a scenario under way is dropped
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            p.join(timeout=5)
+        if kept is None:
+            _stop_pool(pool)
+        elif not finished:  # interrupted or a worker lost: a scenario under way is dropped
+            kept.stop()
 
 
 def _processes(pool: ProcessPoolExecutor) -> list:

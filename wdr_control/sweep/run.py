@@ -29,7 +29,7 @@ from ..output.writers import _default as _json_default
 from ..output.writers import clean_nan
 from ..settings import load_study
 from ..settings.sweep_file import SweepSpec
-from .engines import ENGINES, default_workers, max_workers, run_dask, run_inline, run_local
+from .engines import ENGINES, LocalPool, default_workers, max_workers, run_dask, run_inline, run_local
 from .scenarios import base_document, case_document, scenario_values
 from .worker import (
     CRITERIA_COLUMNS,
@@ -286,6 +286,7 @@ def run_sweep(
     fmt: str = "png",
     report_lead: Callable[[dict, list[dict[str, Any]]], tuple[str, list]] | None = None,
     reach: dict[int, dict] | None = None,
+    pool: LocalPool | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its folder.
 
@@ -325,6 +326,9 @@ def run_sweep(
         The scenarios' constant-rudder reach by index, when known from an earlier sweep of the
         same scenarios (:func:`known_reach`; ``tune`` passes its first trial's): not computed
         again.  It depends on the scenario only, so the rows are the same either way.
+    pool : LocalPool, optional
+        With ``engine="local"`` and more than one worker: run on these processes (kept by the
+        caller across sweeps, :class:`~.engines.LocalPool`) instead of a pool of this sweep's own.
 
     Raises
     ------
@@ -340,7 +344,7 @@ def run_sweep(
     controllers = spec_controllers(spec)
     if not controllers:
         raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")
-    where = _Engine(engine, workers, given_workers, scheduler, dashboard, allow_plugins, reach)
+    where = _Engine(engine, workers, given_workers, scheduler, dashboard, allow_plugins, reach, pool)
     with results_folder(out if out else Path("results") / spec.name, "sweep", force) as held:
         plot_opts = (plots, fmt, report_lead)
         return _run_sweep(spec, held, where, resume, plot_opts, log, progress, controllers, resume_options)
@@ -358,6 +362,8 @@ class _Engine:
     allow_plugins: bool
     #: the scenarios' constant-rudder reach when known (:func:`known_reach`), by index
     reach: dict[int, dict] | None = None
+    #: processes kept across sweeps by the caller (local engine, more than one worker)
+    pool: LocalPool | None = None
 
     def stream(self, jobs: Iterator[tuple[int, Path]]) -> Iterator[tuple[int, list[dict]]]:
         """``(index, rows)`` of each scenario as it finishes."""
@@ -365,7 +371,7 @@ class _Engine:
             return run_dask(jobs, self.workers, self.scheduler, self.dashboard, self.allow_plugins, self.reach)
         if self.workers == 1:
             return run_inline(jobs, self.allow_plugins, self.reach)
-        return run_local(jobs, self.workers, self.allow_plugins, self.reach)
+        return run_local(jobs, self.workers, self.allow_plugins, self.reach, self.pool)
 
 
 def _run_sweep(spec, out, where: _Engine, resume, plots, log, progress, controllers, options) -> SweepResult:

@@ -40,6 +40,7 @@ from ..output.toml_writer import dumps
 from ..settings import resolve_named_file
 from ..settings.sweep_file import SweepSpec
 from ..sweep import known_reach, run_sweep
+from ..sweep.engines import LocalPool, default_workers, max_workers
 from ..sweep.scenarios import base_document
 from .score import Score, from_summary
 from .space import TuneSpace, read_tune_space
@@ -208,6 +209,8 @@ class _Search:
     #: the training scenarios' constant-rudder reach, from this process's first trial on (the
     #: same in every trial: it depends on the scenario, not on the candidate)
     reach: dict[int, dict] | None = None
+    #: the worker processes kept for the whole search (local engine, more than one worker)
+    pool: LocalPool | None = None
 
     @property
     def journal(self) -> Path:
@@ -227,6 +230,8 @@ def _search(optuna, space, spec, trials, workers, engine, seed, out: Path, resum
         f"tune {space.path.name} on sweep {spec.name}: {len(space.params)} keys, {len(done)} of {trials} trials done, "
         f"{spec.n_scenarios} scenarios per trial, {workers or 'default'} worker(s) on {engine}"
     )
+    n_workers = workers if workers is not None else min(default_workers(), max_workers())
+    job.pool = LocalPool(n_workers) if engine == "local" and n_workers > 1 else None
     try:
         done, ran = _trials(optuna, study, job, done, log)
     except KeyboardInterrupt:
@@ -234,6 +239,8 @@ def _search(optuna, space, spec, trials, workers, engine, seed, out: Path, resum
         log(f"tune: interrupted; {n} of {trials} trials kept in {job.journal}; continue with: {_resume_hint(job)}")
         raise
     finally:
+        if job.pool is not None:
+            job.pool.stop()
         shutil.rmtree(out / TRIAL_DIR, ignore_errors=True)
     best = _best(done)
     first = done[0] if done and done[0]["values"] == start else None
@@ -290,7 +297,9 @@ def _trials(optuna, study, job: _Search, done: list, log) -> tuple[list, int]:
         values = {k: v if isinstance(v, int) else round_significant(float(v)) for k, v in trial.params.items()}
         t_start = time.perf_counter()
         try:
-            score, rows = evaluate(job.space, job.spec, values, job.out / TRIAL_DIR, job.workers, job.engine, job.reach)
+            score, rows = evaluate(
+                job.space, job.spec, values, job.out / TRIAL_DIR, job.workers, job.engine, job.reach, job.pool
+            )
         except WdrControlError as exc:
             study.tell(trial, state=state.FAIL)
             if not done:
@@ -323,10 +332,12 @@ def evaluate(
     workers,
     engine: str,
     reach: dict[int, dict] | None = None,
+    pool: LocalPool | None = None,
 ) -> tuple[Score, list[dict[str, Any]]]:
     """Run one candidate (``values`` in the file ``space.path``) on every scenario of ``spec``
     with the sweep's runner, in the scratch folder ``scratch`` (replaced); its score and the
-    sweep's rows.  ``reach``: the scenarios' known constant-rudder reach (not computed again)."""
+    sweep's rows.  ``reach``: the scenarios' known constant-rudder reach (not computed again);
+    ``pool``: worker processes kept across trials (:class:`~wdr_control.sweep.engines.LocalPool`)."""
     shutil.rmtree(scratch, ignore_errors=True)
     scratch.mkdir(parents=True)
     name = space.path.stem
@@ -346,6 +357,7 @@ def evaluate(
         log=lambda *a: None,
         progress=False,
         reach=reach,
+        pool=pool,
     )
     return from_summary(res.summary, name), res.rows
 
