@@ -504,3 +504,29 @@ def test_local_dask_cluster_is_tls_and_serves_no_dashboard():
         assert 8787 not in ports, ports
     finally:
         cluster.close()
+
+
+def test_local_dask_cluster_start_is_tried_again_once(monkeypatch):
+    """distributed's event-loop thread gets 10 s to start and asserts after that (seen once on a
+    busy machine): the local cluster is started once more, then the failure is one clear error."""
+    distributed = pytest.importorskip("distributed")
+    from wdr_control.errors import WdrControlError
+    from wdr_control.sweep.engines import CLUSTER_ATTEMPTS, local_cluster
+
+    calls = []
+
+    def flaky(**options):
+        calls.append(options)
+        if len(calls) < 2:
+            raise AssertionError
+        return "cluster"
+
+    monkeypatch.setattr(distributed, "LocalCluster", flaky)
+    assert local_cluster(1) == "cluster" and len(calls) == 2
+
+    def broken(**options):
+        raise AssertionError
+
+    monkeypatch.setattr(distributed, "LocalCluster", broken)
+    with pytest.raises(WdrControlError, match=f"did not start \\({CLUSTER_ATTEMPTS} attempts\\)"):
+        local_cluster(1)

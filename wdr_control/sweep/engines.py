@@ -15,13 +15,15 @@ from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..errors import ConfigError, WdrControlError
 from .orphans import watch_parent
 from .worker import init_worker, run_case
 
 ENGINES = ("local", "dask")
 #: seconds to reach a Dask scheduler given with --scheduler before giving up
 CONNECT_TIMEOUT_S = 5.0
+#: tries at starting a local Dask cluster (its event loop's start can time out on a busy machine)
+CLUSTER_ATTEMPTS = 2
 
 
 def default_workers() -> int:
@@ -184,19 +186,30 @@ def local_cluster(workers: int, dashboard: bool = False):
             None, None, "--engine dask needs the 'cryptography' package: python -m pip install 'wdr-control[dask]'"
         ) from None
     quiet = {} if dashboard else {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+    options = dict(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        protocol="tls://",
+        host="127.0.0.1",
+        security=security,
+        dashboard_address="127.0.0.1:8787" if dashboard else "127.0.0.1:0",
+        scheduler_kwargs={} if dashboard else {"dashboard": False},
+        worker_dashboard_address=None,
+        silence_logs=40,
+    )
     with dask.config.set(quiet):  # without a dashboard, an HTTP server with no routes on a random local port
-        return LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            protocol="tls://",
-            host="127.0.0.1",
-            security=security,
-            dashboard_address="127.0.0.1:8787" if dashboard else "127.0.0.1:0",
-            scheduler_kwargs={} if dashboard else {"dashboard": False},
-            worker_dashboard_address=None,
-            silence_logs=40,
-        )
+        for attempt in range(1, CLUSTER_ATTEMPTS + 1):
+            try:
+                return LocalCluster(**options)
+            except AssertionError:
+                # distributed's LoopRunner gives its event-loop thread 10 s to start, then asserts
+                # (seen once on a busy 2-core machine in a full test run): start it again
+                if attempt == CLUSTER_ATTEMPTS:
+                    raise WdrControlError(
+                        f"the local Dask cluster did not start ({CLUSTER_ATTEMPTS} attempts): is the machine "
+                        "overloaded?"
+                    ) from None
 
 
 def run_dask(
