@@ -247,6 +247,12 @@ def check_workers(workers: int) -> int:
     return workers
 
 
+def worker_count(workers: int | None) -> int:
+    """The processes a sweep runs on: ``workers`` (checked, :func:`check_workers`), by default
+    this machine's cores (at most :func:`~wdr_control.sweep.engines.max_workers`)."""
+    return check_workers(workers if workers is not None else min(default_workers(), max_workers()))
+
+
 def resume_command(
     spec: SweepSpec,
     out: Path,
@@ -340,7 +346,7 @@ def run_sweep(
     if engine not in ENGINES:
         raise ConfigError(None, None, f"unknown engine {engine!r} (expected one of {', '.join(ENGINES)})")
     given_workers = workers
-    workers = check_workers(workers if workers is not None else min(default_workers(), max_workers()))
+    workers = worker_count(workers)
     controllers = spec_controllers(spec)
     if not controllers:
         raise ConfigError(spec.base_path, "controllers", "the base study has no [[controllers]] to run")

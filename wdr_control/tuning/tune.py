@@ -40,7 +40,8 @@ from ..output.toml_writer import dumps
 from ..settings import resolve_named_file
 from ..settings.sweep_file import SweepSpec
 from ..sweep import known_reach, run_sweep
-from ..sweep.engines import LocalPool, default_workers, max_workers
+from ..sweep.engines import LocalPool
+from ..sweep.run import worker_count
 from ..sweep.scenarios import base_document
 from .score import Score, from_summary
 from .space import TuneSpace, read_tune_space
@@ -112,13 +113,8 @@ def _distributions(optuna, space: TuneSpace) -> dict:
 
 
 def fingerprint(space: TuneSpace, spec: SweepSpec, seed: int) -> str:
-    """What decides a search (``--resume`` refuses another): the controller file, the training
-    sweep, the seed."""
-    keep = {
-        "controller": space.path.read_text(),
-        "sweep": spec.fingerprint(),
-        "seed": int(seed),
-    }
+    """What decides a search (``--resume`` refuses another): the controller file, the training sweep, the seed."""
+    keep = {"controller": space.path.read_text(), "sweep": spec.fingerprint(), "seed": int(seed)}
     return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -230,7 +226,7 @@ def _search(optuna, space, spec, trials, workers, engine, seed, out: Path, resum
         f"tune {space.path.name} on sweep {spec.name}: {len(space.params)} keys, {len(done)} of {trials} trials done, "
         f"{spec.n_scenarios} scenarios per trial, {workers or 'default'} worker(s) on {engine}"
     )
-    n_workers = workers if workers is not None else min(default_workers(), max_workers())
+    n_workers = worker_count(workers)
     job.pool = LocalPool(n_workers) if engine == "local" and n_workers > 1 else None
     try:
         done, ran = _trials(optuna, study, job, done, log)
